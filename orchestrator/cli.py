@@ -208,7 +208,25 @@ def _build(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _sweep_resolver(args: argparse.Namespace) -> Mapping[str, Any]:
+    if args.fmu_dir is not None:
+        return fmu_dir_models(args.fmu_dir)
+    return LazyModels(lambda: _build_module().ensure_built())
+
+
+def _configure_sweep(p: argparse.ArgumentParser) -> None:
+    from .sweep import command
+    command.configure(p)
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from .sweep import command
+    args.scenario = str(resolve_scenario_path(args.scenario))
+    return command.run(args, _sweep_resolver)
+
+
 register_command("run", "run a scenario and write its results", _configure_run, _run)
+register_command("sweep", "run a scenario over a design of parameter values", _configure_sweep, _sweep)
 register_command("list", "list the available scenarios", _configure_list, _list)
 register_command("build", "build all FMUs into a folder", _configure_build, _build)
 

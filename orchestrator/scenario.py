@@ -46,6 +46,8 @@ Schema (all times in seconds)::
     [[agree]]             variables = ["a.p", "b.p"], note, rtol: values that should be
                           equal (as set or as the model descriptions' start values);
                           a run where they differ prints a note (not an error)
+    [sweep]               a design of runs for ``quadfmu sweep``; read and validated by
+                          quadfmu.orchestrator.sweep, ignored by a single run
 """
 from __future__ import annotations
 
@@ -528,7 +530,8 @@ def load_scenario(path: str | Path, display_name: str | None = None) -> Scenario
 
 
 _TOP_KEYS = ("scenario", "fmus", "connections", "events", "record", "abort", "metrics",
-             "criteria", "plots", "variants", "comparisons", "summary", "agree")
+             "criteria", "plots", "variants", "comparisons", "summary", "agree",
+             "sweep")    # [sweep]: read and validated by quadfmu.orchestrator.sweep
 
 
 def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",

@@ -1,0 +1,145 @@
+"""``quadfmu sweep``: run a scenario over a design of parameter values.
+
+    quadfmu sweep SCENARIO [--grid NAME=VALUES ...] [--sample NAME=DIST ...]
+                  [--samples N] [--seed S] [--tie TARGET=SOURCE ...] [--out DIR]
+                  [--resume | --overwrite] [--workers N] [--dask ADDRESS|local]
+                  [--algorithm gauss-seidel|jacobi] [--fmu-dir DIR]
+                  [--map X,Y] [--color METRIC] [--no-plots]
+
+:func:`configure` adds the options to a parser; :func:`run` runs the command and
+returns its exit code: 0 when every run of the design has a verdict (whatever the
+pass rate), 1 when runs could not be executed (a worker died twice on one, a worker
+could not start), 2 on bad input (the scenario, the design, the FMUs, an unreachable
+Dask scheduler, --dask without dask installed), 130 on Ctrl-C. Bad input is one line
+on stderr and nothing runs.
+
+``resolver_factory(args)`` gives the resolver of the scenario's model names (model
+name -> .fmu path); it may read ``args.fmu_dir``.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any, Callable
+
+from quadfmu.orchestrator import ScenarioError, load_scenario
+
+from .design import DesignError, merge_designs, parse_cli_design, parse_file_design
+from .engines import DaskUnavailable, DaskUnreachable, EngineError
+from .rows import RowFileError
+from .runner import OutputExists, default_workers, prepare_sweep, run_sweep
+
+__all__ = ["configure", "run", "read_file_design"]
+
+EXIT_OK, EXIT_NOT_EXECUTED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="scenario file (its [sweep] table is the default design)")
+    g = p.add_argument_group("design (added to the scenario's [sweep]; an axis of the same name replaces it)")
+    g.add_argument("--grid", action="append", default=[], metavar="NAME=VALUES",
+                   help="grid axis: FMU.PARAMETER or variant = FROM:TO:N, log:FROM:TO:N, "
+                        "[v1,v2,...] or one value (repeatable)")
+    g.add_argument("--sample", action="append", default=[], metavar="NAME=DIST",
+                   help="random axis: uniform(lo,hi), normal(mu,sigma), loguniform(lo,hi), "
+                        "choice(a,b,...) (repeatable)")
+    g.add_argument("--samples", type=int, default=None, metavar="N",
+                   help="random draws, crossed with the grid (each grid point gets the same N draws)")
+    g.add_argument("--seed", type=int, default=None, metavar="S", help="seed of the draws (default 0)")
+    g.add_argument("--tie", action="append", default=[], metavar="TARGET=SOURCE",
+                   help="give parameter TARGET the value of axis SOURCE at every point (repeatable)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: out/<scenario>-sweep)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--resume", action="store_true",
+                      help="keep the rows of DIR/runs.csv and run only the points not there")
+    mode.add_argument("--overwrite", action="store_true", help="start DIR/runs.csv again")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help=f"worker processes (default: one per core, here {default_workers()}); "
+                        "1 runs in this process")
+    p.add_argument("--dask", default=None, metavar="ADDRESS",
+                   help="run the points as tasks on the Dask scheduler at ADDRESS; 'local' "
+                        "starts a LocalCluster of --workers processes (needs quadfmu[sweep])")
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default=None,
+                   help="override the co-simulation algorithm of the scenario")
+    p.add_argument("--fmu-dir", type=Path, default=None,
+                   help="take FMUs by model name from DIR/<name>.fmu instead of building them")
+    p.add_argument("--map", default=None, metavar="X,Y", help="the two axes of the pass/fail map")
+    p.add_argument("--color", default=None, metavar="METRIC", help="the metric shown as the map's colour")
+    p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
+
+
+def read_file_design(scenario) -> Any:
+    """The design of the scenario file's [sweep] table (an empty design without one)."""
+    from .design import Design
+    if scenario.path is None:
+        return Design()
+    try:
+        import tomllib
+    except ModuleNotFoundError:      # Python 3.10
+        import tomli as tomllib
+    data = tomllib.loads(Path(scenario.path).read_text(encoding="utf-8"))
+    if "sweep" not in data:
+        return Design()
+    return parse_file_design(data["sweep"], scenario.file)
+
+
+def _err(message: str) -> int:
+    print(message, file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def run(args: argparse.Namespace, resolver_factory: Callable[[argparse.Namespace], Any]) -> int:
+    out: Path | None = args.out
+    try:
+        if args.workers is not None and args.workers < 1:
+            raise DesignError("--workers", f"must be >= 1, got {args.workers}")
+        scenario = load_scenario(args.scenario)
+        design = merge_designs(read_file_design(scenario), parse_cli_design(
+            grid=args.grid, sample=args.sample, tie=args.tie, samples=args.samples,
+            seed=args.seed, map_axes=args.map, color=args.color))
+        if args.seed is not None and args.seed < 0:
+            raise DesignError("--seed", f"must be >= 0, got {args.seed}")
+        if not design.axes:
+            raise DesignError(scenario.file, "no design: give --grid or --sample, or a [sweep] "
+                                             "table in the scenario")
+        resolver = resolver_factory(args)
+        prep = prepare_sweep(scenario, design, resolver, algorithm=args.algorithm)
+        if out is None:
+            out = Path("out") / f"{scenario.name}-sweep"
+        print(f"{scenario.file}: {len(prep.points)} runs")
+        for line in prep.design.describe():
+            print(f"  {line}")
+        result = run_sweep(prep, out, workers=args.workers, dask=args.dask, resume=args.resume,
+                           overwrite=args.overwrite, plots=not args.no_plots)
+    except ScenarioError as e:
+        return _err(str(e))
+    except (DesignError, OutputExists, RowFileError, DaskUnreachable) as e:
+        return _err(f"quadfmu sweep: {e}")
+    except DaskUnavailable as e:
+        return _err(f"quadfmu sweep: {e}")
+    except EngineError as e:
+        print(f"quadfmu sweep: {e}", file=sys.stderr)
+        return EXIT_NOT_EXECUTED
+    except KeyboardInterrupt:
+        where = f" in {out / 'runs.csv'}" if out is not None else ""
+        print(f"quadfmu sweep: interrupted; the rows so far are{where}, --resume continues",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as e:
+        where = f"{e.filename}: " if getattr(e, "filename", None) else ""
+        return _err(f"quadfmu sweep: {where}{e.strerror or e}")
+    n = len(result.rows)
+    rate = f"{100.0 * result.passed / n:.1f}%" if n else "-"
+    st = result.summary["status"]
+    print(f"{n} runs: {result.passed} passed ({rate}); completed {st['completed']}, failed "
+          f"{st['failed']}, diverged {st['diverged']}"
+          + (f"; {result.skipped} resumed from runs.csv" if result.skipped else ""))
+    print(f"rows in {result.out_dir / 'runs.csv'}"
+          + (" and runs.parquet" if result.parquet else " (no runs.parquet: pyarrow is not installed)"))
+    print(f"summary in {result.out_dir / 'summary.md'}")
+    if result.not_executed:
+        print(f"quadfmu sweep: {result.not_executed} runs could not be executed "
+              "(executed = false in runs.csv; --resume tries them again)", file=sys.stderr)
+        return EXIT_NOT_EXECUTED
+    return EXIT_OK

@@ -1,0 +1,336 @@
+"""Engines: the same design points run in this process, on a pool of worker processes,
+or as tasks on a Dask distributed cluster; each calls :func:`point.run_point`.
+
+Every engine hands each finished row to ``sink(row)`` in this process, in the order
+the runs finish. A worker that dies (its process exits, a Dask worker is lost) costs
+only the run it was doing: that run is tried once more, and then recorded as a row
+with ``executed = false``. Ctrl-C raises KeyboardInterrupt here after the engine has
+stopped its workers; the rows handed to ``sink`` so far are the sweep's result.
+
+* ``run_serial``: this process. The first Ctrl-C lets the run in progress finish
+  and stops after it; a second one stops at once (that run is not recorded).
+* ``run_processes``: ``workers`` processes of the ``spawn`` start method, each
+  making its WorkerContext once and then taking one point at a time (pythonfmu FMUs
+  share one interpreter per process, so processes and not threads). Workers ignore
+  SIGINT; the parent stops them.
+* ``run_dask``: tasks on a Dask cluster (``"local"`` starts a LocalCluster of
+  ``workers`` single-threaded worker processes). The job and the .fmu files are sent
+  to every worker once; a worker writes the files into its cache folder by content
+  hash and runs one task at a time (a lock per process). At most as many tasks are
+  in flight as the cluster has threads, so that a worker that dies takes only the
+  run it was doing with it. On a LocalCluster the scheduler gives up on a task at
+  the first worker death (allowed-failures = 0) and the sweep retries it once; a
+  remote scheduler keeps its own setting, and the sweep retries once more.
+"""
+from __future__ import annotations
+
+import collections
+import logging
+import multiprocessing
+import multiprocessing.connection
+import os
+import signal
+import sys
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+from quadfmu.orchestrator import ScenarioError
+
+from .design import Point
+from .point import SweepJob, WorkerContext, local_fmu_copy, run_point
+
+__all__ = ["run_serial", "run_processes", "run_dask", "EngineError", "DaskUnavailable",
+           "DaskUnreachable", "DASK_HINT", "RETRIES"]
+
+Sink = Callable[[dict], None]
+Note = Callable[[str], None]
+
+#: times a run whose worker died is tried again before it is recorded as not executed
+RETRIES = 1
+DASK_HINT = "pip install 'quadfmu[sweep]' (or: pip install 'dask[distributed]')"
+
+
+class EngineError(Exception):
+    """The runs could not be executed (a worker could not start): exit code 1."""
+
+
+class DaskUnavailable(Exception):
+    """--dask without dask.distributed installed: exit code 2 with the install hint."""
+
+
+class DaskUnreachable(Exception):
+    """--dask ADDRESS that cannot be reached: exit code 2."""
+
+
+def _lost_message(tries: int) -> str:
+    return (f"not executed: the worker running it died, {tries} times "
+            f"(the run was tried {tries} times)")
+
+
+def _scenario_error(msg: Sequence[Any]) -> ScenarioError:
+    return ScenarioError(msg[1], msg[2] or None, msg[3])
+
+
+# --------------------------------------------------------------------------- this process
+
+
+def run_serial(job: SweepJob, points: Iterable[Point], sink: Sink, note: Note = print) -> None:
+    ctx = WorkerContext(job)
+    state = {"asked": False, "forced": False}
+
+    def on_sigint(signum, frame):
+        if state["asked"]:
+            state["forced"] = True
+            raise KeyboardInterrupt
+        state["asked"] = True
+        note("stopping after the run in progress (Ctrl-C again to stop now)")
+
+    main = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGINT, on_sigint) if main else None
+    try:
+        for p in points:
+            row = run_point(ctx, p)
+            if state["forced"]:
+                # an interrupt inside an FMU's code can surface as that FMU's failure
+                raise KeyboardInterrupt
+            sink(row)
+            if state["asked"]:
+                raise KeyboardInterrupt
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, old)
+        ctx.close()
+
+
+# --------------------------------------------------------------------------- processes
+
+
+def _pool_worker(conn, job: SweepJob) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        ctx = WorkerContext(job)
+    except BaseException as e:     # pragma: no cover - reported to the parent
+        conn.send(("init-error", f"{type(e).__name__}: {e}"))
+        return
+    try:
+        while True:
+            try:
+                point = conn.recv()
+            except (EOFError, OSError):
+                break
+            if point is None:
+                break
+            try:
+                conn.send(("row", run_point(ctx, point)))
+            except ScenarioError as e:
+                conn.send(("scenario-error", e.file, e.key, e.message))
+    finally:
+        ctx.close()
+
+
+@dataclass
+class _Slot:
+    proc: Any
+    conn: Any
+    point: Point | None = None
+
+
+def run_processes(job: SweepJob, points: Iterable[Point], sink: Sink, workers: int,
+                  note: Note = print, start_method: str = "spawn") -> None:
+    mp = multiprocessing.get_context(start_method)
+    pending = collections.deque(points)
+    tries: dict[str, int] = collections.Counter()
+    slots: list[_Slot] = []
+
+    def start() -> _Slot:
+        parent, child = mp.Pipe()
+        proc = mp.Process(target=_pool_worker, args=(child, job), daemon=True,
+                          name="quadfmu-sweep-worker")
+        proc.start()
+        child.close()
+        return _Slot(proc, parent)
+
+    def died(slot: _Slot) -> None:
+        slot.proc.join(5)
+        slots.remove(slot)
+        slot.conn.close()
+        p = slot.point
+        if p is not None:
+            tries[p.run_id] += 1
+            code = slot.proc.exitcode
+            if tries[p.run_id] <= RETRIES:
+                note(f"a worker process died (exit code {code}) running {p.run_id}; trying it again")
+                pending.appendleft(p)
+            else:
+                note(f"a worker process died (exit code {code}) running {p.run_id} again; "
+                     "recorded as not executed")
+                sink(job.layout.lost_row(p, _lost_message(tries[p.run_id])))
+        if pending and len(slots) < workers:
+            slots.append(start())
+
+    try:
+        for _ in range(min(workers, len(pending))):
+            slots.append(start())
+        while slots and (pending or any(s.point is not None for s in slots)):
+            for s in list(slots):
+                if s.point is None and pending:
+                    s.point = pending.popleft()
+                    try:
+                        s.conn.send(s.point)
+                    except (BrokenPipeError, OSError):
+                        pass           # its sentinel reports the death
+            waitables = [s.conn for s in slots] + [s.proc.sentinel for s in slots]
+            ready = set(multiprocessing.connection.wait(waitables, timeout=1.0))
+            for s in list(slots):
+                if s.conn in ready:
+                    try:
+                        msg = s.conn.recv()
+                    except (EOFError, OSError):
+                        died(s)
+                        continue
+                    if msg[0] == "row":
+                        s.point = None
+                        sink(msg[1])
+                    elif msg[0] == "scenario-error":
+                        raise _scenario_error(msg)
+                    else:
+                        raise EngineError(f"a worker process could not start: {msg[1]}")
+                elif s.proc.sentinel in ready:
+                    died(s)
+        for s in slots:
+            try:
+                s.conn.send(None)
+            except (BrokenPipeError, OSError):
+                pass
+        for s in slots:
+            s.proc.join(10)
+    finally:
+        for s in slots:
+            if s.proc.is_alive():
+                s.proc.terminate()
+        for s in slots:
+            s.proc.join(5)
+            if s.proc.is_alive():     # pragma: no cover
+                s.proc.kill()
+                s.proc.join(1)
+            s.conn.close()
+
+
+# --------------------------------------------------------------------------- Dask
+
+
+class _Bundle:
+    """The .fmu files of a sweep, sent once to every Dask worker."""
+
+    def __init__(self, files: dict[str, tuple[str, str, bytes]]):
+        self.files = files          # job path -> (sha256, file name, content)
+
+
+_DASK_LOCK = threading.Lock()
+_DASK_CONTEXTS: dict[str, WorkerContext] = {}
+
+
+def _dask_task(job: SweepJob, bundle: _Bundle, point: Point):
+    with _DASK_LOCK:
+        ctx = _DASK_CONTEXTS.get(job.job_id)
+        if ctx is None:
+            for old in _DASK_CONTEXTS.values():
+                old.close()
+            _DASK_CONTEXTS.clear()
+            local = {path: str(local_fmu_copy(digest, data, name))
+                     for path, (digest, name, data) in bundle.files.items()}
+            ctx = _DASK_CONTEXTS[job.job_id] = WorkerContext(job, local)
+        try:
+            return ("row", run_point(ctx, point))
+        except ScenarioError as e:
+            return ("scenario-error", e.file, e.key, e.message)
+
+
+def _import_dask():
+    try:
+        import dask
+        import distributed
+    except ImportError:
+        raise DaskUnavailable(f"--dask needs dask.distributed, which is not installed: {DASK_HINT}") from None
+    return dask, distributed
+
+
+def run_dask(job: SweepJob, points: Iterable[Point], sink: Sink, address: str,
+             workers: int, note: Note = print) -> None:
+    dask, distributed = _import_dask()
+    from distributed import Client, LocalCluster, as_completed
+    from distributed.scheduler import KilledWorker
+
+    cluster = None
+    if address == "local":
+        with dask.config.set({"distributed.scheduler.allowed-failures": 0,
+                              "distributed.worker.daemon": True}):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.CRITICAL)
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(address, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as e:
+            detail = " ".join(str(e).split()) or type(e).__name__
+            raise DaskUnreachable(f"--dask {address}: cannot reach the Dask scheduler ({detail})") from None
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
+    futures = []
+    try:
+        files = {path: (digest, Path(path).name, Path(path).read_bytes())
+                 for path, digest in job.fmus.items()}
+        job_f = client.scatter(job, broadcast=True, hash=False)
+        bundle_f = client.scatter(_Bundle(files), broadcast=True, hash=False)
+        pending = collections.deque(points)
+        tries: dict[str, int] = collections.Counter()
+        ac = as_completed()
+        by_key: dict[str, Point] = {}
+
+        def threads() -> int:
+            info = client.scheduler_info()
+            return max(1, sum(w.get("nthreads", 1) for w in info.get("workers", {}).values()))
+
+        def submit() -> None:
+            p = pending.popleft()
+            f = client.submit(_dask_task, job_f, bundle_f, p, pure=False, retries=0,
+                              key=f"quadfmu-sweep-{p.run_id}-{tries[p.run_id]}")
+            by_key[f.key] = p
+            futures.append(f)
+            ac.add(f)
+
+        limit = threads()
+        for _ in range(min(limit, len(pending))):
+            submit()
+        for f in ac:
+            p = by_key.pop(f.key)
+            futures.remove(f)
+            try:
+                msg = f.result()
+            except KilledWorker:
+                tries[p.run_id] += 1
+                if tries[p.run_id] <= RETRIES:
+                    note(f"a Dask worker died running {p.run_id}; trying it again")
+                    pending.appendleft(p)
+                else:
+                    note(f"a Dask worker died running {p.run_id} again; recorded as not executed")
+                    sink(job.layout.lost_row(p, _lost_message(tries[p.run_id])))
+            except Exception as e:
+                sink(job.layout.lost_row(p, f"the task raised {type(e).__name__}: {e}"))
+            else:
+                if msg[0] == "scenario-error":
+                    raise _scenario_error(msg)
+                sink(msg[1])
+            if pending:
+                limit = threads()
+                while pending and len(futures) < limit:
+                    submit()
+    finally:
+        try:
+            if futures:
+                client.cancel(futures)
+            client.close()
+        finally:
+            if cluster is not None:
+                cluster.close()

@@ -1,0 +1,222 @@
+"""A whole sweep: check the design, run its points on an engine, write rows and summary.
+
+``prepare_sweep`` does everything that can go wrong before a run starts: it resolves
+every FMU of every variant in the design to its .fmu file, reads their model
+descriptions, checks the design against them and builds the job the workers share.
+``run_sweep`` then runs the points not yet in DIR/runs.csv and writes the summary.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+from quadfmu.orchestrator import Scenario, ScenarioError
+
+from . import engines
+from .design import Design, DesignError, Point, check_design, read_model_variables
+from .point import SweepJob, file_digest, scenario_for_variant, with_fmu_paths
+from .progress import Progress
+from .rows import Layout, RowFile, RowFileError, parquet_available, write_parquet
+from .summary import summarize
+
+__all__ = ["PreparedSweep", "SweepResult", "prepare_sweep", "run_sweep", "default_workers",
+           "OutputExists"]
+
+Resolver = Callable[[str], Any] | Mapping[str, Any]
+
+
+class OutputExists(Exception):
+    """DIR/runs.csv exists and neither --resume nor --overwrite was given (exit code 2)."""
+
+
+def default_workers() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:       # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _lookup(resolver: Resolver | None, name: str) -> Any:
+    if resolver is None:
+        return None
+    try:
+        return resolver[name] if isinstance(resolver, Mapping) else resolver(name)
+    except LookupError:
+        return None
+
+
+def resolve_fmu_path(scenario: Scenario, spec: Any, resolver: Resolver | None) -> Path:
+    """The .fmu file of one FMU spec (a path in the scenario, or a model name)."""
+    key = f"{spec.key}.fmu"
+    if spec.is_path:
+        path = spec.path
+    else:
+        ref = _lookup(resolver, spec.fmu)
+        if ref is None:
+            known = ""
+            if isinstance(resolver, Mapping):
+                try:
+                    known = f" (known models: {', '.join(sorted(resolver)) or 'none'})"
+                except Exception:
+                    known = ""
+            raise ScenarioError(scenario.file, key, f"unknown FMU model {spec.fmu!r}{known}")
+        if isinstance(ref, type):
+            raise ScenarioError(scenario.file, key, f"the resolver gave the class {ref.__name__}; "
+                                                    "a sweep runs .fmu files")
+        path = Path(ref)
+    if not path.is_file():
+        raise ScenarioError(scenario.file, key, f"FMU file not found: {path}")
+    return path.resolve()
+
+
+@dataclass
+class PreparedSweep:
+    scenario: Scenario
+    design: Design
+    layout: Layout
+    job: SweepJob
+    points: list[Point]
+
+
+def prepare_sweep(scenario: Scenario, design: Design, resolver: Resolver | None,
+                  algorithm: str | None = None) -> PreparedSweep:
+    """Resolve the FMUs, check the design against their model descriptions and build
+    the job; raises ScenarioError or DesignError before anything runs."""
+    if algorithm is not None and algorithm not in ("gauss-seidel", "jacobi"):
+        raise DesignError("--algorithm", f"unknown algorithm {algorithm!r}")
+    paths: dict[tuple[str | None, str], Path] = {}
+    tables: dict[Path, dict] = {}
+
+    def fmu_path(variant: str | None, key: str) -> Path:
+        if (variant, key) not in paths:
+            spec = scenario.fmus_for_variant(variant)[key]
+            paths[(variant, key)] = resolve_fmu_path(scenario, spec, resolver)
+        return paths[(variant, key)]
+
+    def variables(variant: str | None, key: str):
+        p = fmu_path(variant, key)
+        if p not in tables:
+            try:
+                tables[p] = read_model_variables(p)
+            except Exception as e:
+                raise ScenarioError(scenario.file, f"{scenario.fmus_for_variant(variant)[key].key}.fmu",
+                                    f"cannot read the model description of {p}: "
+                                    f"{' '.join(str(e).split()) or type(e).__name__}") from None
+        return tables[p]
+
+    design = check_design(design, scenario, variables)
+    va = design.axis("variant")
+    variants = list(va.support()) if va is not None else [None]
+    scenarios: dict[str | None, Scenario] = {}
+    digests: dict[str, str] = {}
+    for v in variants:
+        flat = scenario_for_variant(scenario, v)
+        keys = {k: str(fmu_path(v, k)) for k in flat.fmus}
+        for p in keys.values():
+            if p not in digests:
+                digests[p] = file_digest(Path(p))
+        scenarios[v] = with_fmu_paths(flat, keys)
+    layout = Layout(scenario, design)
+    job = SweepJob(job_id=uuid.uuid4().hex, scenarios=scenarios, fmus=digests, layout=layout,
+                   algorithm=algorithm)
+    return PreparedSweep(scenario, design, layout, job, design.points())
+
+
+@dataclass
+class SweepResult:
+    out_dir: Path
+    rows: list[dict]                 # the design's rows (resumed ones included), by run id
+    ran: int                         # runs executed by this invocation
+    skipped: int                     # points already in runs.csv (--resume)
+    not_executed: int                # rows with executed = false among the design's rows
+    interrupted: bool
+    wall_s: float
+    engine: str
+    summary: dict | None = None
+    parquet: bool = False
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def passed(self) -> int:
+        return sum(1 for r in self.rows if r["passed"])
+
+
+def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
+              dask: str | None = None, resume: bool = False, overwrite: bool = False,
+              plots: bool = True, progress: bool = True, stream=None,
+              note: Callable[[str], None] | None = None) -> SweepResult:
+    """Run the points not yet in DIR/runs.csv and write DIR/runs.csv, runs.parquet
+    (with pyarrow), design.json, summary.json, summary.md and the plots.
+
+    Raises KeyboardInterrupt on Ctrl-C after writing runs.parquet from the rows so far
+    (the summary is not written: --resume writes it)."""
+    out_dir = Path(out_dir)
+    csv_path = out_dir / "runs.csv"
+    if csv_path.exists() and not (resume or overwrite):
+        raise OutputExists(f"{csv_path} exists: --resume continues that sweep, --overwrite "
+                           "starts it again")
+    if dask is not None:
+        engines._import_dask()         # the install hint before anything is written
+    workers = workers or default_workers()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    layout = prep.layout
+    try:
+        rowfile = RowFile(csv_path, layout, resume=resume and not overwrite)
+    except RowFileError:
+        raise
+    design_ids = {p.run_id for p in prep.points}
+    done = {rid for rid, r in rowfile.rows.items() if r["executed"] and rid in design_ids}
+    todo = [p for p in prep.points if p.run_id not in done]
+    (out_dir / "design.json").write_text(json.dumps(
+        {"scenario": prep.scenario.file, "design": prep.design.as_dict(),
+         "columns": layout.names}, indent=2) + "\n", encoding="utf-8")
+    bar = Progress(len(todo), stream=stream) if progress else None
+    say = note or (bar.note if bar else print)
+    ran = 0
+
+    def sink(row: dict) -> None:
+        nonlocal ran
+        rowfile.write(row)
+        ran += 1
+        if bar:
+            bar.update(bool(row["passed"]))
+
+    engine = (f"dask ({dask})" if dask else "this process" if workers == 1 or len(todo) <= 1
+              else f"{min(workers, len(todo))} worker processes")
+    t0 = time.perf_counter()
+    interrupted = False
+    try:
+        if not todo:
+            pass
+        elif dask is not None:
+            engines.run_dask(prep.job, todo, sink, dask, workers, note=say)
+        elif workers == 1 or len(todo) == 1:
+            engines.run_serial(prep.job, todo, sink, note=say)
+        else:
+            engines.run_processes(prep.job, todo, sink, workers, note=say)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        if bar:
+            bar.close()
+        rowfile.close()
+    wall = time.perf_counter() - t0
+    rows = [r for rid, r in rowfile.rows.items() if rid in design_ids]
+    parquet = write_parquet(out_dir / "runs.parquet", layout, sorted(rows, key=lambda r: r["run_id"]))
+    if interrupted:
+        raise KeyboardInterrupt
+    result = SweepResult(out_dir=out_dir, rows=rows, ran=ran, skipped=len(prep.points) - len(todo),
+                         not_executed=sum(1 for r in rows if not r["executed"]),
+                         interrupted=False, wall_s=wall, engine=engine, parquet=parquet)
+    info = {"engine": engine, "runs this time": ran, "wall s": round(wall, 3),
+            "runs/s": round(ran / wall, 3) if wall > 0 and ran else None}
+    if result.skipped:
+        info["resumed rows"] = result.skipped
+    result.summary = summarize(prep.scenario, prep.design, layout, rows, out_dir, plots=plots,
+                               run_info=info)
+    return result
