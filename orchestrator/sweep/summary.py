@@ -270,73 +270,105 @@ def _plots(scenario: Scenario, design: Design, layout: Layout,
 
 
 def _map(plt, colors, scenario, design, layout, rows, xa, ya, metric, variant, path: Path) -> None:
+    op = next((c.op for c in scenario.criteria if c.metric == metric), "<=")
     x = np.array([float(r[xa]) for r in rows])
     y = np.array([float(r[ya]) for r in rows])
     c = np.array([_colour_value(scenario, layout, r, metric) for r in rows])
     ok = np.array([bool(r["passed"]) for r in rows])
-    fin = np.isfinite(c)
-    norm = None
-    if fin.any():
-        lo, hi = float(np.min(c[fin])), float(np.max(c[fin]))
-        if lo > 0 and hi / lo > 100:
-            norm = colors.LogNorm(lo, hi)
-        elif hi > lo:
-            norm = colors.Normalize(lo, hi)
-        else:
-            norm = colors.Normalize(lo - 1, hi + 1)
-    fig, ax = plt.subplots(figsize=(7.0, 5.2), dpi=110)
+    fig, ax = plt.subplots(figsize=(7.2, 5.6), dpi=110)
     gx, gy = design.axis(xa), design.axis(ya)
-    cells = (gx is not None and gy is not None and gx.kind == "grid" and gy.kind == "grid"
-             and len({(a, b) for a, b in zip(x, y)}) == len(rows))
     cmap = plt.get_cmap("viridis").copy()
-    cmap.set_bad("0.6")
-    mappable = None
-    if cells:
+    cmap.set_bad("0.75")
+    worst = np.nanmax if op in ("<=", "<") else np.nanmin
+    handles = []
+    if gx is not None and gy is not None and gx.kind == "grid" and gy.kind == "grid":
+        # one cell per pair of grid values: the worst colour value of the cell's runs,
+        # and how many of them passed
         xs, ys = sorted(set(x)), sorted(set(y))
-        grid = np.full((len(ys), len(xs)), np.nan)
         ix = {v: i for i, v in enumerate(xs)}
         iy = {v: i for i, v in enumerate(ys)}
-        for a, b, v in zip(x, y, c):
-            grid[iy[b], ix[a]] = v
-
-        def edges(v):
-            v = np.asarray(v, dtype=float)
-            if v.size == 1:
-                return np.array([v[0] - 0.5, v[0] + 0.5])
-            mid = (v[1:] + v[:-1]) / 2
-            return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
-
-        mappable = ax.pcolormesh(edges(xs), edges(ys), np.ma.masked_invalid(grid), cmap=cmap,
-                                 norm=norm, shading="flat")
-        bad = ~ok
-        ax.scatter(x[bad], y[bad], marker="x", color="red", s=36, linewidths=1.4,
-                   label="not passed")
-        nonfin = ~fin
-        if nonfin.any():
-            ax.scatter(x[nonfin], y[nonfin], marker="s", facecolors="none", edgecolors="0.3",
-                       s=20, label="no finite value")
+        value = np.full((len(ys), len(xs)), np.nan)
+        runs = np.zeros((len(ys), len(xs)), dtype=int)
+        good = np.zeros((len(ys), len(xs)), dtype=int)
+        cellvals: dict[tuple[int, int], list[float]] = {}
+        for a, b, v, p in zip(x, y, c, ok):
+            j, i = iy[b], ix[a]
+            runs[j, i] += 1
+            good[j, i] += int(p)
+            cellvals.setdefault((j, i), []).append(v)
+        for (j, i), vs in cellvals.items():
+            arr = np.array(vs)
+            fin = arr[~np.isnan(arr)]
+            if fin.size:
+                value[j, i] = worst(fin)
+        shown = np.where(np.isfinite(value), value, np.nan)
+        norm = _norm(colors, shown)
+        mesh = ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(shown), cmap=cmap,
+                             norm=norm, shading="flat", edgecolors="white", linewidth=0.3)
+        many = runs.max() > 1
+        small = len(xs) * len(ys) > 150
+        for (j, i) in cellvals:
+            if many and not small:
+                ax.text(xs[i], ys[j], f"{good[j, i]}/{runs[j, i]}", ha="center", va="center",
+                        fontsize=8, fontweight="bold",
+                        color="red" if good[j, i] < runs[j, i] else "black",
+                        bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.7))
+            elif good[j, i] < runs[j, i]:
+                ax.plot(xs[i], ys[j], marker="x", color="red", ms=6, mew=1.5, ls="none")
+        if np.isfinite(value).any():
+            cb = fig.colorbar(mesh, ax=ax)
+            what = "worst over the cell's runs" if many else ""
+            comp = "worst component" if metric_labels(scenario, metric) is not None else ""
+            extra = ", ".join(w for w in (comp, what) if w)
+            cb.set_label(f"{metric}" + (f" ({extra})" if extra else ""))
+        note = ("cell text: runs passed / runs; red: not all passed" if many and not small else
+                "red x: not passed")
+        if (~np.isfinite(value)).any():
+            note += "; grey: no finite value"
+        ax.set_xlabel(f"{xa}\n{note}")
     else:
-        if fin.any():
-            mappable = ax.scatter(x[ok & fin], y[ok & fin], c=c[ok & fin], cmap=cmap, norm=norm,
-                                  marker="o", s=28, label="passed")
-            sc = ax.scatter(x[~ok & fin], y[~ok & fin], c=c[~ok & fin], cmap=cmap, norm=norm,
-                            marker="x", s=36, label="not passed")
-            mappable = mappable if ok.any() else sc
+        fin = np.isfinite(c)
+        norm = _norm(colors, c)
+        if (fin & ok).any():
+            handles.append(ax.scatter(x[ok & fin], y[ok & fin], c=c[ok & fin], cmap=cmap, norm=norm,
+                                      marker="o", s=28, label="passed"))
+        if (fin & ~ok).any():
+            handles.append(ax.scatter(x[~ok & fin], y[~ok & fin], c=c[~ok & fin], cmap=cmap,
+                                      norm=norm, marker="x", s=36, label="not passed"))
         if (~fin).any():
             ax.scatter(x[~fin], y[~fin], marker="x", color="0.5", s=36, label="no finite value")
-    if mappable is not None and fin.any():
-        cb = fig.colorbar(mappable, ax=ax)
-        label = metric if metric_labels(scenario, metric) is None else f"{metric} (worst component)"
-        cb.set_label(label)
-    ax.set_xlabel(xa)
+        if handles:
+            cb = fig.colorbar(handles[0], ax=ax)
+            cb.set_label(metric if metric_labels(scenario, metric) is None else
+                         f"{metric} (worst component)")
+        ax.set_xlabel(xa)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=8)
     ax.set_ylabel(ya)
-    rate = f"{ok.sum()}/{len(rows)} passed"
-    ax.set_title(f"{scenario.name}{' / ' + str(variant) if variant else ''}: {rate}")
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="upper right", fontsize=8, framealpha=0.8)
+    ax.set_title(f"{scenario.name}{' / ' + str(variant) if variant else ''}: "
+                 f"{int(ok.sum())}/{len(rows)} runs passed")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def _edges(v) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    if v.size == 1:
+        return np.array([v[0] - 0.5, v[0] + 0.5])
+    mid = (v[1:] + v[:-1]) / 2
+    return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
+
+
+def _norm(colors, c: np.ndarray):
+    fin = c[np.isfinite(c)]
+    if not fin.size:
+        return None
+    lo, hi = float(np.min(fin)), float(np.max(fin))
+    if lo > 0 and hi / lo > 100:
+        return colors.LogNorm(lo, hi)
+    if hi > lo:
+        return colors.Normalize(lo, hi)
+    return colors.Normalize(lo - 1, hi + 1)
 
 
 def _hist(plt, rows, axis: str, path: Path) -> None:
@@ -348,7 +380,8 @@ def _hist(plt, rows, axis: str, path: Path) -> None:
             label=["passed", "not passed"])
     ax.set_xlabel(axis)
     ax.set_ylabel("runs")
-    ax.set_title(f"{axis}: {len(v)} draws")
+    draws = len({r.get("sample") for r in rows})
+    ax.set_title(f"{axis}: {draws} draws, {len(v)} runs")
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path)
