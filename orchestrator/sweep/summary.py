@@ -277,8 +277,7 @@ def _map(plt, colors, scenario, design, layout, rows, xa, ya, metric, variant, p
     ok = np.array([bool(r["passed"]) for r in rows])
     fig, ax = plt.subplots(figsize=(7.2, 5.6), dpi=110)
     gx, gy = design.axis(xa), design.axis(ya)
-    cmap = plt.get_cmap("viridis").copy()
-    cmap.set_bad("0.75")
+    cmap = plt.get_cmap("viridis").with_extremes(bad="0.75")
     worst = np.nanmax if op in ("<=", "<") else np.nanmin
     handles = []
     if gx is not None and gy is not None and gx.kind == "grid" and gy.kind == "grid":

@@ -1,0 +1,195 @@
+"""Sweeps of the probe FMU on every engine: identical rows, the physics of the probe in
+them, resume, a worker that dies, variants, the summary."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quadfmu.orchestrator import load_scenario
+from quadfmu.orchestrator.sweep import prepare_sweep, run_sweep
+from quadfmu.orchestrator.sweep.command import read_file_design
+from quadfmu.orchestrator.sweep.design import merge_designs, parse_cli_design
+from quadfmu.orchestrator.sweep.rows import RowFileError, parquet_available
+
+sys.path.insert(0, str(Path(__file__).parent / "sweep_fixtures"))
+from sweep_fx_support import SCENARIOS, probe_resolver  # noqa: E402
+
+STOP = 1.0         # the probe scenario's stop time
+MAX_ABS = 1000.0   # its [abort] bound on y
+
+
+def prepare(scenario="probe.toml", file_design=True, **cli):
+    sc = load_scenario(SCENARIOS / scenario)
+    design = parse_cli_design(**cli)
+    if file_design:
+        design = merge_designs(read_file_design(sc), design)
+    return prepare_sweep(sc, design, probe_resolver())
+
+
+def csv_lines(path: Path) -> tuple[list[str], dict[str, str]]:
+    lines = path.read_text().splitlines()
+    return lines[0].split(","), {ln.split(",", 1)[0]: ln for ln in lines[1:]}
+
+
+def sweep(prep, out, **kw):
+    kw.setdefault("progress", False)
+    kw.setdefault("plots", False)
+    return run_sweep(prep, out, **kw)
+
+
+# grid gain x offset x fail_at crossed with 3 draws of delay_s: 36 runs, completed,
+# failed (the probe refuses to step at 0.9 s) and diverged (|y| > 1000 from 0.41 s)
+MIXED = dict(grid=["probe.gain=[0.5, 1.5, 2500]", "probe.fail_at=[0.9, 2]"])
+
+
+def expected_verdict(row) -> tuple[str, bool]:
+    gain, offset, fail_at = row["probe.gain"], row["probe.offset"], row["probe.fail_at"]
+    if offset + gain * 0.41 > MAX_ABS:
+        return "diverged", False
+    if fail_at < STOP:
+        return "failed", False
+    y = offset + gain * STOP
+    return "completed", y <= 2.0 and min(y, STOP) >= 0.5
+
+
+def check_rows_against_the_probe(rows):
+    for r in rows:
+        status, passed = expected_verdict(r)
+        assert (r["status"], r["passed"], r["executed"]) == (status, passed, True), r
+        if status == "completed":
+            y = r["probe.offset"] + r["probe.gain"] * STOP
+            assert r["metric:final_y"] == pytest.approx(y, rel=1e-12)
+            assert r["metric:final_yt[probe.y]"] == r["metric:final_y"]
+            assert r["metric:final_yt[probe.t]"] == pytest.approx(STOP, rel=1e-12)
+            assert r["criterion:final y <= 2"] == (y <= 2.0)
+        elif status == "failed":
+            assert "fmi2Discard" in r["message"] and "t=0.9" in r["message"]
+        else:    # at the first communication point where |y| > 1000
+            k = next(k for k in range(101) if r["probe.offset"] + r["probe.gain"] * k * 0.01 > MAX_ABS)
+            assert r["message"].startswith(f"diverged at t = {k * 0.01:.6g} s: probe.y = ")
+
+
+def test_serial_processes_and_a_local_dask_cluster_give_the_same_rows(tmp_path):
+    pytest.importorskip("distributed")
+    prep = prepare(**MIXED)
+    assert len(prep.points) == 3 * 2 * 2 * 3
+    serial = sweep(prep, tmp_path / "serial", workers=1)
+    check_rows_against_the_probe(serial.rows)
+    assert {r["status"] for r in serial.rows} == {"completed", "failed", "diverged"}
+    procs = sweep(prep, tmp_path / "procs", workers=2)
+    dask = sweep(prep, tmp_path / "dask", dask="local", workers=2)
+    assert procs.engine == "2 worker processes" and dask.engine == "dask (local)"
+    head, a = csv_lines(tmp_path / "serial" / "runs.csv")
+    for other in ("procs", "dask"):
+        h, b = csv_lines(tmp_path / other / "runs.csv")
+        assert h == head and b == a          # the same rows, bit for bit, by run id
+    if parquet_available():
+        import pyarrow.parquet as pq
+        table = pq.read_table(tmp_path / "dask" / "runs.parquet").to_pylist()
+        by_id = {r["run_id"]: r for r in serial.rows}
+        assert len(table) == len(by_id)
+        for r in table:
+            for k, v in r.items():
+                w = by_id[r["run_id"]][k]
+                assert (v == w) or (isinstance(v, float) and math.isnan(v) and math.isnan(w)), k
+
+
+def test_resume_runs_only_the_points_not_in_runs_csv(tmp_path):
+    prep = prepare(**MIXED)
+    full = sweep(prep, tmp_path / "full", workers=1)
+    head, lines = csv_lines(tmp_path / "full" / "runs.csv")
+    keep = sorted(lines)[::2]                       # every other row, in another order
+    part = tmp_path / "part"
+    part.mkdir()
+    cut = lines[sorted(lines)[1]]
+    (part / "runs.csv").write_text(",".join(head) + "\n" + "".join(lines[k] + "\n" for k in keep)
+                                   + cut[:len(cut) // 2])      # a row cut short by a kill
+    res = sweep(prep, part, workers=2, resume=True)
+    assert res.skipped == len(keep) and res.ran == len(full.rows) - len(keep)
+    assert csv_lines(part / "runs.csv") == (head, lines)
+    again = sweep(prep, part, workers=1, resume=True)
+    assert again.ran == 0 and len(again.rows) == len(full.rows)
+    with pytest.raises(Exception, match="--resume continues"):
+        sweep(prep, part, workers=1)
+    other = prepare(grid=["probe.count=[1, 2]"])              # another layout
+    with pytest.raises(RowFileError, match="not this sweep's"):
+        sweep(other, part, workers=1, resume=True)
+
+
+def _kill_design(tmp_path, gains):
+    trace = tmp_path / "trace.txt"
+    return prepare(file_design=False, grid=[f"probe.gain=[{gains}]", "probe.exit_code=[0, 7]",
+                                            f"probe.trace_file='{trace}'"]), trace
+
+
+def _check_kills(res, trace, n_gains):
+    rows = res.rows
+    assert len(rows) == 2 * n_gains
+    for r in rows:
+        if r["probe.exit_code"] == 0:
+            assert (r["status"], r["executed"], r["passed"]) == ("completed", True, True)
+            assert r["metric:final_y"] == pytest.approx(r["probe.gain"] * STOP, rel=1e-12)
+        else:
+            assert (r["status"], r["executed"], r["passed"]) == ("failed", False, False)
+            assert "died, 2 times" in r["message"]
+            assert math.isnan(r["metric:final_y"])
+    assert res.not_executed == n_gains
+    # one initialization per good run, two (the first try and the retry) per killing one
+    assert len(trace.read_text().splitlines()) == n_gains + 2 * n_gains
+
+
+def test_a_worker_process_that_dies_costs_only_its_run(tmp_path):
+    prep, trace = _kill_design(tmp_path, "0.5, 1, 1.5")
+    notes = []
+    res = sweep(prep, tmp_path / "out", workers=2, note=notes.append)
+    _check_kills(res, trace, 3)
+    assert sum("exit code 7" in n for n in notes) == 6
+
+
+def test_a_dask_worker_that_dies_costs_only_its_run(tmp_path):
+    pytest.importorskip("distributed")
+    prep, trace = _kill_design(tmp_path, "0.5")
+    res = sweep(prep, tmp_path / "out", dask="local", workers=2, note=lambda m: None)
+    _check_kills(res, trace, 1)
+
+
+def test_variant_axis_and_the_design_over_the_variants_parameters(tmp_path):
+    prep = prepare("probe-variants.toml", file_design=False, grid=["probe.gain=[0.5, 1]"])
+    res = sweep(prep, tmp_path / "v", workers=1)
+    assert len(res.rows) == 4
+    for r in res.rows:
+        offset = 1.0 if r["variant"] == "shifted" else 0.0   # the variant's offset, the design's gain
+        y = offset + r["probe.gain"] * STOP
+        assert r["metric:final_y"] == pytest.approx(y, rel=1e-12)
+        plain_only = r["criterion:plain: final y <= 1.5"]
+        assert plain_only is None if r["variant"] == "shifted" else plain_only == (y <= 1.5)
+        assert r["passed"] == (y <= 2.0 and (r["variant"] == "shifted" or y <= 1.5))
+
+
+def test_summary_of_a_grid_by_samples(tmp_path):
+    prep = prepare(grid=["probe.gain=[0.5, 1.5, 2]"])   # probe.toml's [sweep], 3 x 2 grid, 3 draws
+    res = sweep(prep, tmp_path / "s", workers=1, plots=True)
+    s = json.loads((tmp_path / "s" / "summary.json").read_text())
+    y = {r["run_id"]: r["probe.offset"] + r["probe.gain"] * STOP for r in res.rows}
+    ok = {k: v <= 2.0 and min(v, STOP) >= 0.5 for k, v in y.items()}
+    assert s["runs"] == 18 and s["passed"] == sum(ok.values()) == 15
+    assert s["pass_rate"] == pytest.approx(15 / 18)
+    c0, c1 = s["criteria"]
+    assert c0["worst"]["value"] == pytest.approx(max(y.values()))
+    assert c0["worst"]["parameters"]["probe.gain"] == 2 and c0["worst"]["parameters"]["probe.offset"] == 0.25
+    assert c0["passed"] == sum(v <= 2.0 for v in y.values())
+    assert c1["worst"]["value"] == pytest.approx(0.5)           # min(y, t) of gain 0.5, offset 0
+    assert c1["worst"]["parameters"]["probe.offset"] == 0.0
+    fy = next(m for m in s["metrics"] if m["column"] == "metric:final_y")
+    for p, v in fy["percentiles"].items():
+        assert v == pytest.approx(np.percentile(list(y.values()), float(p)), rel=1e-12)
+    for f in ("map.png", "hist_probe.delay_s.png"):
+        assert f in s["figures"] and (tmp_path / "s" / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    md = (tmp_path / "s" / "summary.md").read_text()
+    assert "**Pass rate: 15/18 (83.3%)**" in md
