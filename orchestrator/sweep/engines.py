@@ -41,7 +41,7 @@ from quadfmu.orchestrator import ScenarioError
 from .design import Point
 from .point import SweepJob, WorkerContext, local_fmu_copy, run_point
 
-__all__ = ["run_serial", "run_processes", "run_dask", "EngineError", "DaskUnavailable",
+__all__ = ["run_serial", "run_processes", "run_dask", "DaskConnection", "EngineError", "DaskUnavailable",
            "DaskUnreachable", "DASK_HINT", "RETRIES"]
 
 Sink = Callable[[dict], None]
@@ -257,26 +257,45 @@ def _import_dask():
     return dask, distributed
 
 
-def run_dask(job: SweepJob, points: Iterable[Point], sink: Sink, address: str,
-             workers: int, note: Note = print) -> None:
-    dask, distributed = _import_dask()
-    from distributed import Client, LocalCluster, as_completed
+#: how long to wait for a Dask scheduler given by address
+DASK_CONNECT_TIMEOUT = "10s"
+
+
+class DaskConnection:
+    """A client of a Dask scheduler (and the LocalCluster it started, for "local")."""
+
+    def __init__(self, address: str, workers: int):
+        dask, _ = _import_dask()
+        from distributed import Client, LocalCluster
+        self.address = address
+        self.cluster = None
+        if address == "local":
+            with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                            dashboard_address=None, silence_logs=logging.CRITICAL)
+            self.client = Client(self.cluster)
+        else:
+            try:
+                self.client = Client(address, timeout=DASK_CONNECT_TIMEOUT)
+            except (OSError, TimeoutError, ValueError, TypeError) as e:
+                detail = " ".join(str(e).split()) or type(e).__name__
+                raise DaskUnreachable(f"--dask {address}: cannot reach the Dask scheduler ({detail})") from None
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)
+
+    def close(self) -> None:
+        try:
+            self.client.close()
+        finally:
+            if self.cluster is not None:
+                self.cluster.close()
+
+
+def run_dask(job: SweepJob, points: Iterable[Point], sink: Sink, conn: DaskConnection,
+             note: Note = print) -> None:
+    from distributed import as_completed
     from distributed.scheduler import KilledWorker
 
-    cluster = None
-    if address == "local":
-        with dask.config.set({"distributed.scheduler.allowed-failures": 0,
-                              "distributed.worker.daemon": True}):
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.CRITICAL)
-        client = Client(cluster)
-    else:
-        try:
-            client = Client(address, timeout="10s")
-        except (OSError, TimeoutError, ValueError) as e:
-            detail = " ".join(str(e).split()) or type(e).__name__
-            raise DaskUnreachable(f"--dask {address}: cannot reach the Dask scheduler ({detail})") from None
-    logging.getLogger("distributed").setLevel(logging.CRITICAL)
+    client = conn.client
     futures = []
     try:
         files = {path: (digest, Path(path).name, Path(path).read_bytes())
@@ -327,10 +346,5 @@ def run_dask(job: SweepJob, points: Iterable[Point], sink: Sink, address: str,
                 while pending and len(futures) < limit:
                     submit()
     finally:
-        try:
-            if futures:
-                client.cancel(futures)
-            client.close()
-        finally:
-            if cluster is not None:
-                cluster.close()
+        if futures:
+            client.cancel(futures)

@@ -160,14 +160,16 @@ def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
     if csv_path.exists() and not (resume or overwrite):
         raise OutputExists(f"{csv_path} exists: --resume continues that sweep, --overwrite "
                            "starts it again")
-    if dask is not None:
-        engines._import_dask()         # the install hint before anything is written
     workers = workers or default_workers()
-    out_dir.mkdir(parents=True, exist_ok=True)
     layout = prep.layout
+    # everything that can refuse (a Dask scheduler, runs.csv) before anything is written
+    conn = engines.DaskConnection(dask, workers) if dask is not None else None
     try:
+        out_dir.mkdir(parents=True, exist_ok=True)
         rowfile = RowFile(csv_path, layout, resume=resume and not overwrite)
-    except RowFileError:
+    except BaseException:
+        if conn is not None:
+            conn.close()
         raise
     design_ids = {p.run_id for p in prep.points}
     done = {rid for rid, r in rowfile.rows.items() if r["executed"] and rid in design_ids}
@@ -193,8 +195,8 @@ def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
     try:
         if not todo:
             pass
-        elif dask is not None:
-            engines.run_dask(prep.job, todo, sink, dask, workers, note=say)
+        elif conn is not None:
+            engines.run_dask(prep.job, todo, sink, conn, note=say)
         elif workers == 1 or len(todo) == 1:
             engines.run_serial(prep.job, todo, sink, note=say)
         else:
@@ -205,6 +207,8 @@ def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
         if bar:
             bar.close()
         rowfile.close()
+        if conn is not None:
+            conn.close()
     wall = time.perf_counter() - t0
     rows = [r for rid, r in rowfile.rows.items() if rid in design_ids]
     parquet = write_parquet(out_dir / "runs.parquet", layout, sorted(rows, key=lambda r: r["run_id"]))
