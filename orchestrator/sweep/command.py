@@ -26,7 +26,7 @@ from typing import Any, Callable
 from quadfmu.orchestrator import ScenarioError, load_scenario
 
 from .design import DesignError, merge_designs, parse_cli_design, parse_file_design
-from .engines import DaskUnavailable, DaskUnreachable, EngineError
+from .engines import DaskUnavailable, DaskUnreachable, EngineError, import_dask
 from .rows import RowFileError
 from .runner import OutputExists, default_workers, prepare_sweep, run_sweep
 
@@ -103,6 +103,8 @@ def run(args: argparse.Namespace, resolver_factory: Callable[[argparse.Namespace
         if not design.axes:
             raise DesignError(scenario.file, "no design: give --grid or --sample, or a [sweep] "
                                              "table in the scenario")
+        if args.dask is not None:
+            import_dask()           # the install hint before the FMUs are built
         resolver = resolver_factory(args)
         prep = prepare_sweep(scenario, design, resolver, algorithm=args.algorithm)
         if out is None:

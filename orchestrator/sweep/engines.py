@@ -248,7 +248,7 @@ def _dask_task(job: SweepJob, bundle: _Bundle, point: Point):
             return ("scenario-error", e.file, e.key, e.message)
 
 
-def _import_dask():
+def import_dask():
     try:
         import dask
         import distributed
@@ -265,7 +265,7 @@ class DaskConnection:
     """A client of a Dask scheduler (and the LocalCluster it started, for "local")."""
 
     def __init__(self, address: str, workers: int):
-        dask, _ = _import_dask()
+        dask, _ = import_dask()
         from distributed import Client, LocalCluster
         self.address = address
         self.cluster = None
