@@ -237,3 +237,42 @@ def test_variants_become_an_axis_unless_the_design_chooses(probe_vars):
     assert d.n_points == 1
     with pytest.raises(DesignError, match="unknown variant 'other'"):
         _check(parse_cli_design(grid=["variant=[shifted, other]"]), probe_vars, "probe-variants.toml")
+
+
+# --------------------------------------------------------------------------- progress
+
+
+def test_progress_prints_one_line_per_tenth_without_a_terminal():
+    import io
+    from quadfmu.orchestrator.sweep.progress import Progress
+    buf = io.StringIO()
+    p = Progress(100, stream=buf, tty=False)
+    for i in range(100):
+        p.update(passed=i % 4 != 0)
+    p.close()
+    lines = buf.getvalue().splitlines()
+    assert len(lines) == 10
+    assert lines[0].startswith("sweep: 10/100 runs (10%), 3 not passed, ")
+    assert lines[-1].startswith("sweep: 100/100 runs (100%), 25 not passed, ")
+    assert all("runs/s" in ln and "ETA" in ln for ln in lines)
+    buf = io.StringIO()
+    p = Progress(3, stream=buf, tty=False)
+    for _ in range(3):
+        p.update()
+    assert [ln.split(" runs")[0] for ln in buf.getvalue().splitlines()] == \
+        ["sweep: 1/3", "sweep: 2/3", "sweep: 3/3"]
+
+
+def test_progress_draws_a_bar_on_a_terminal():
+    import io
+    from quadfmu.orchestrator.sweep.progress import Progress
+    buf = io.StringIO()
+    p = Progress(4, stream=buf, tty=True)
+    p.REDRAW_S = 0.0
+    for _ in range(4):
+        p.update()
+    p.note("a note")
+    p.close()
+    out = buf.getvalue()
+    assert out.count("\r") >= 4 and "[########################]" in out and "ETA" in out
+    assert "a note\n" in out and out.endswith("\n")
