@@ -30,15 +30,32 @@ or by the exact solution of (79) (see controllers/gains.py).
 """
 from __future__ import annotations
 
+from operator import itemgetter
+
+from quadfmu import paper
 from quadfmu.plant.kinematics import (cross, matTvec, matvec, qconj, qmul, rotation, transpose)
 from quadfmu.plant.validation import ParameterError, inertia, nonnegative, positive
 from .gains import ATTITUDE_CONVERSIONS, attitude_gains
 
 
+class AttitudeCommand(tuple):
+    """One sample of the attitude law: the torque (61) and what it was computed from.
+    It is the tuple ``(tau, e_q, e_w)``, with the integrator and the sign as attributes."""
+
+    def __new__(cls, tau, e_q, e_w, q_i, sigma):
+        self = tuple.__new__(cls, (tau, e_q, e_w))
+        self.q_i = q_i            # the integrator (64) at the sample
+        self.sigma = sigma        # the sign (65) in effect (0 while disabled before t0)
+        return self
+
+    tau = property(itemgetter(0), doc="torque (61), body frame, N m")
+    e_q = property(itemgetter(1), doc="error quaternion q_d^-1 (x) q (57), scalar last")
+    e_w = property(itemgetter(2), doc="rate error w - R~ w_d (58), body frame, rad/s")
+
+
 class BacksteppingAttitudeController:
-    def __init__(self, J=((2.2e-3, 0.0, 0.0), (0.0, 2.9e-3, 0.0), (0.0, 0.0, 5.3e-3)), g=9.81,
-                 Q_q=(1e-2, 1e-2, 1e-2), Q_w=(5.5, 5.5, 5.5), Q_qi=(1.0, 1.0, 1.0),
-                 R_q=(1e-4, 1e-4, 8e-4), k1=0.02, conversion="paper", use_integral=True):
+    def __init__(self, J=paper.J, g=paper.G, Q_q=paper.Q_Q, Q_w=paper.Q_W, Q_qi=paper.Q_QI,
+                 R_q=paper.R_Q, k1=paper.K1, conversion="paper", use_integral=True):
         self.J = inertia(J)[0]
         self.g = positive("g", g)
         self.k1 = nonnegative("k1", k1)
@@ -68,8 +85,10 @@ class BacksteppingAttitudeController:
         """e_q = q_d^-1 (x) q (57, corrected in ERRATA.md)."""
         return qmul(qconj(q_d), q)
 
-    def compute(self, q, w, q_d, w_d, w_d_dot, K_delta, K_delta_dot, a_d, j_d, enabled=True):
-        """Torque tau (61), body frame, N m; returns (tau, e_q, e_w)."""
+    def compute(self, q, w, q_d, w_d, w_d_dot, K_delta, K_delta_dot, a_d, j_d, enable=True):
+        """One sample for the inputs at t (the controller's state is not changed): the
+        torque tau (61), body frame, N m, as an :class:`AttitudeCommand` (which unpacks as
+        ``tau, e_q, e_w``)."""
         e_q = self.error(q, q_d)
         q_ve = (e_q[0], e_q[1], e_q[2])
         q4e = e_q[3]
@@ -77,11 +96,11 @@ class BacksteppingAttitudeController:
         R_tilde = transpose(Rt_tilde)             # R~ = R^T R_d
         Rwd = matvec(R_tilde, w_d)
         e_w = (w[0] - Rwd[0], w[1] - Rwd[1], w[2] - Rwd[2])     # (58)
-        if not enabled:
+        if not enable:
             self._q_ve = (0.0, 0.0, 0.0)
             self._sigma_next = 0.0
             self.tau_n = (0.0, 0.0, 0.0)
-            return (0.0, 0.0, 0.0), e_q, e_w
+            return AttitudeCommand((0.0, 0.0, 0.0), e_q, e_w, self.q_i, self.sigma)
         sigma = self.sigma
         if sigma == 0.0:          # (65): t0 is the first active sample, latched by advance
             sigma = 1.0 if q4e >= 0.0 else -1.0
@@ -135,7 +154,7 @@ class BacksteppingAttitudeController:
         Ji = matvec(J, inner)
         tau = (wJw[0] + Ji[0], wJw[1] + Ji[1], wJw[2] + Ji[2])                                   # (61)
         self._q_ve = q_ve
-        return tau, e_q, e_w
+        return AttitudeCommand(tau, e_q, e_w, q_i, sigma)
 
     def sign(self) -> float:
         """The sign sigma (65) in effect for the last computed sample: the latched one, or

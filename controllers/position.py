@@ -53,6 +53,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from quadfmu import paper
 from quadfmu.plant.kinematics import (E3, ZERO3, cross, dot, matTvec, matvec, norm, q_yaw, qmul,
                                       rotation)
 from quadfmu.plant.validation import ParameterError, finite, in_open_interval, positive
@@ -84,6 +85,12 @@ class PositionCommand:
     e_p: tuple               # (8), inertial, m
     eta: tuple               # eta_s of (46), inertial
     T_demand: float          # the thrust (32) the law asks for, before the clamp at T_max
+
+    @property
+    def u_sat_norm(self) -> float:
+        """||u_sat||, m/s^2 (<= k_min by (45))."""
+        u = self.u_sat
+        return (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) ** 0.5
 
 
 def _norm_jet(x, xd, xdd):
@@ -209,7 +216,8 @@ class PositionControllerBase:
     backstepping coupling; laws without it output K_Delta = 0 whatever its value.
     """
 
-    def __init__(self, m=0.55, g=9.81, T_max=6.5, q1=93.0, q2=20.0, q3=0.1, eps1=0.8, p=30.0,
+    def __init__(self, m=paper.M, g=paper.G, T_max=paper.T_MAX, q1=paper.Q1, q2=paper.Q2, q3=paper.Q3,
+                 eps1=paper.EPS1, p=paper.P,
                  use_integral=True, a_takeoff=0.5, k_p=None, k_v=None, k_eta=None, coupling="paper",
                  w_dot_estimate="previous"):
         self.m = positive("m", m)
@@ -327,7 +335,7 @@ class PositionControllerBase:
         return best
 
     # -- one sample --------------------------------------------------------
-    def compute(self, p, v, q, w, p_d, v_d, a_d, j_d, s_d, psi, psi_dot, psi_ddot,
+    def compute(self, p, v, q, w, p_d, v_d, a_d, j_d, s_d, psi_d, psi_d_dot, psi_d_ddot,
                 mode=MODE_ACTIVE, w_dot=None) -> PositionCommand:
         """One sample for the inputs at t (the controller's state is not changed).
 
@@ -342,16 +350,16 @@ class PositionControllerBase:
         a = (-a_d[0], -a_d[1], g - a_d[2])                                    # g e3 - p_d_ddot
         ad = (-j_d[0], -j_d[1], -j_d[2])
         add = (-s_d[0], -s_d[1], -s_d[2])
-        t, td, tdd = t_jet = _yaw_frame_jet(a, ad, add, psi, psi_dot, psi_ddot)   # t = R(q_psi_d)^T a
-        kjet = self.k_min_jet(a, ad, add, psi, psi_dot, psi_ddot, t_jet)
+        t, td, tdd = t_jet = _yaw_frame_jet(a, ad, add, psi_d, psi_d_dot, psi_d_ddot)   # t = R(q_psi_d)^T a
+        kjet = self.k_min_jet(a, ad, add, psi_d, psi_d_dot, psi_d_ddot, t_jet)
         k_min = kjet[0]
-        q_psi = q_yaw(psi)                                                    # (38)
+        q_psi = q_yaw(psi_d)                                                    # (38)
 
         if mode != MODE_ACTIVE:
             T = 0.0 if mode == MODE_IDLE else m * (g + self.a_takeoff)
             self.hold()
-            self._w_d_dot_next = (0.0, 0.0, psi_ddot)
-            return PositionCommand(T, q_psi, (0.0, 0.0, psi_dot), (0.0, 0.0, psi_ddot), ZERO3, ZERO3,
+            self._w_d_dot_next = (0.0, 0.0, psi_d_ddot)
+            return PositionCommand(T, q_psi, (0.0, 0.0, psi_d_dot), (0.0, 0.0, psi_d_ddot), ZERO3, ZERO3,
                                    ZERO3, k_min, e_p, self.integrator(), T)
 
         u_sl, ctx = self.law(e_p, x_v, kjet)
@@ -393,7 +401,7 @@ class PositionControllerBase:
         r = math.sqrt(r2_) if r2_ > 1e-18 else 1e-9
         rd = (t[0] * td[0] + t[2] * td[2] - u_sat[0] * u_satd[0]) / r
 
-        jet = (u_sat, u_satd, wxud, wxRu, Rt_usldd, t, td, tdd, u_t3, u_t3d, r, rd, psi_dot, psi_ddot)
+        jet = (u_sat, u_satd, wxud, wxRu, Rt_usldd, t, td, tdd, u_t3, u_t3d, r, rd, psi_d_dot, psi_d_ddot)
         if w_dot is not None:
             w_d, w_d_dot = _rates_39(w_dot, jet)
         elif self.w_dot_estimate == "previous":

@@ -122,9 +122,25 @@ import csv
 import math
 from bisect import bisect_left, bisect_right
 from operator import mul
+from typing import NamedTuple
 from urllib.parse import unquote, urlparse
 
+from quadfmu import paper
 from quadfmu.plant.validation import ParameterError, finite, integer, nonnegative, positive, vector
+
+
+class ReferenceSample(NamedTuple):
+    """The reference at one instant: p_d and four derivatives (inertial NED frame, m, m/s,
+    m/s^2, m/s^3, m/s^4), psi_d and two derivatives (rad, rad/s, rad/s^2)."""
+    p_d: tuple
+    v_d: tuple
+    a_d: tuple
+    j_d: tuple
+    s_d: tuple
+    psi_d: float
+    psi_d_dot: float
+    psi_d_ddot: float
+
 
 OUTPUT_NAMES = (
     "p_d_x", "p_d_y", "p_d_z",
@@ -456,12 +472,12 @@ class ReferenceGenerator:
     should know about the reference (a slowed curve, an ungoverned jump onto it).
     """
 
-    def __init__(self, kind="lemniscate", p0=(-1.0, -1.0, -0.8), psi0=0.0, p1=(0.0, 0.0, 0.0),
-                 t_step=0.0, t_start=12.0, laps=2, f_n=2.0, order=5, filtered=True,
+    def __init__(self, kind="lemniscate", p0=paper.P0_LEMNISCATE, psi0=0.0, p1=(0.0, 0.0, 0.0),
+                 t_step=0.0, t_start=12.0, laps=2, f_n=paper.F_N, order=5, filtered=True,
                  substeps=4, psi1=0.0, yaw_rate=0.5, centre=(0.0, 0.0, -1.0), radius=1.0,
                  omega=0.5, climb_rate=0.0, turns=1.0, phase0=0.0, yaw_mode="fixed",
                  waypoints="", waypoint_times="", speed=1.0, table_file="", governor=False,
-                 m=0.55, T_max=6.5, g=9.81, k_margin=1.0, governor_ramp=3.0):
+                 m=paper.M, T_max=paper.T_MAX, g=paper.G, k_margin=1.0, governor_ramp=3.0):
         if kind not in KINDS:
             raise ParameterError("kind", f"must be one of {KINDS}, got {kind!r}")
         self.kind = kind
@@ -752,6 +768,12 @@ class ReferenceGenerator:
                     a = tb
             self._advance(a, t1 - a)
         self.t = t + h
+
+    @property
+    def sample(self) -> "ReferenceSample":
+        """The outputs at the current time by name (p_d ... s_d, psi_d and two derivatives)."""
+        o = self.output()
+        return ReferenceSample(o[0:3], o[3:6], o[6:9], o[9:12], o[12:15], o[15], o[16], o[17])
 
     def output(self):
         """The 18 values of :data:`OUTPUT_NAMES` at the current time."""

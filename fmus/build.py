@@ -24,6 +24,7 @@ from __future__ import annotations
 import ast
 import hashlib
 import importlib
+import importlib.util
 import os
 import shutil
 import sys
@@ -43,31 +44,35 @@ SLAVES = {
     "QuadPositionComponentwiseRobust": "quadfmu_componentwise_robust.py",
 }
 
+#: the packages whose modules may run inside an FMU (tools such as this builder never do)
 _PACKAGES = ("plant", "controllers", "fmus")
+_NOT_RUNTIME = ("quadfmu.fmus.build", "quadfmu.fmus.interface", "quadfmu.fmus.loader")
 _HERE = Path(__file__).resolve().parent
 
 
-def _package_root() -> Path:
-    """The folder whose subfolders are the quadfmu packages plant/, controllers/, fmus/."""
-    import quadfmu.controllers
-    import quadfmu.plant
-    roots = {Path(quadfmu.plant.__file__).resolve().parent.parent,
-             Path(quadfmu.controllers.__file__).resolve().parent.parent, _HERE.parent}
-    if len(roots) != 1:
-        raise RuntimeError(f"quadfmu packages are spread over {sorted(map(str, roots))}")
-    return roots.pop()
-
-
-def _module_file(root: Path, module: str) -> Path | None:
-    """The source of a module ``quadfmu.<pkg>[.<name>]`` under root, or None."""
+def _module_file(module: str) -> Path | None:
+    """The source of a quadfmu module that may run inside an FMU (``quadfmu``,
+    ``quadfmu.paper``, ``quadfmu.<plant|controllers|fmus>[.<name>]``), or None."""
     parts = module.split(".")
-    if parts[0] != "quadfmu" or len(parts) < 2 or parts[1] not in _PACKAGES:
+    if parts[0] != "quadfmu" or module.startswith(_NOT_RUNTIME):
         return None
-    base = root.joinpath(*parts[1:])
-    for f in (base.with_suffix(".py"), base / "__init__.py"):
-        if f.is_file():
-            return f
-    return None
+    if len(parts) > 1 and parts[1] not in _PACKAGES + ("paper",):
+        return None
+    try:
+        spec = importlib.util.find_spec(module)
+    except (ImportError, ValueError):          # ``from quadfmu import __version__``: not a module
+        return None
+    if spec is None or not spec.origin or not spec.origin.endswith(".py"):
+        return None
+    return Path(spec.origin)
+
+
+def _bundle_path(module: str, path: Path) -> str:
+    """Where a module goes inside the FMU's resources: quadfmu/<pkg>/<name>.py."""
+    parts = module.split(".")
+    if path.name == "__init__.py":
+        return "/".join(parts + ["__init__.py"])
+    return "/".join(parts[:-1] + [parts[-1] + ".py"])
 
 
 def _imports(path: Path, module: str, is_package: bool) -> set[str]:
@@ -93,12 +98,11 @@ def _imports(path: Path, module: str, is_package: bool) -> set[str]:
 def runtime_modules() -> dict[str, Path]:
     """Module name -> source of every quadfmu module that the slave scripts import,
     directly or through each other, with the packages that contain them."""
-    root = _package_root()
     todo = []
     for script in SLAVES.values():
         path = _HERE / script
         for dep in _imports(path, Path(script).stem, False):
-            f = _module_file(root, dep)
+            f = _module_file(dep)
             if f is not None:
                 todo.append((dep, f))
     found: dict[str, Path] = {}
@@ -108,22 +112,21 @@ def runtime_modules() -> dict[str, Path]:
             continue
         found[name] = path
         parts = name.split(".")
-        for k in range(2, len(parts)):          # the packages on the way: quadfmu.<pkg>
+        for k in range(1, len(parts)):          # the packages on the way: quadfmu, quadfmu.<pkg>
             pkg = ".".join(parts[:k])
-            f = _module_file(root, pkg)
+            f = _module_file(pkg)
             if f is not None and pkg not in found:
                 todo.append((pkg, f))
         for dep in _imports(path, name, path.name == "__init__.py"):
-            f = _module_file(root, dep)
+            f = _module_file(dep)
             if f is not None and dep not in found:
                 todo.append((dep, f))
     return found
 
 
 def _sources() -> list[tuple[str, Path]]:
-    """(path inside the bundled quadfmu package, source) of the runtime modules."""
-    root = _package_root()
-    return sorted((path.relative_to(root).as_posix(), path) for path in runtime_modules().values())
+    """(path inside the FMU's resources, source) of the runtime modules."""
+    return sorted((_bundle_path(name, path), path) for name, path in runtime_modules().items())
 
 
 def _loader_plan() -> tuple[bool, str]:
@@ -156,15 +159,12 @@ def content_hash() -> str:
 
 
 def _stage(dest: Path) -> Path:
-    """Copy the models into dest/quadfmu/ as a regular package."""
-    pkg = dest / "quadfmu"
-    pkg.mkdir(parents=True)
-    (pkg / "__init__.py").write_text('"""quadfmu models bundled in an FMU."""\n')
+    """Copy the runtime modules into dest/quadfmu/, the real package layout."""
     for rel, path in _sources():
-        target = pkg / rel
-        target.parent.mkdir(exist_ok=True)
+        target = dest / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(path, target)
-    return pkg
+    return dest / "quadfmu"
 
 
 def build_all(out_dir, names=None, loader: bool = True) -> dict[str, Path]:

@@ -52,12 +52,14 @@ from __future__ import annotations
 
 import math
 
-from .kinematics import ZERO3, Q_IDENTITY
+from quadfmu import paper
+
+from .kinematics import ZERO3, Q_IDENTITY, euler_zyx
 from .validation import (ParameterError, inertia as _inertia, integer, nonnegative, positive,
                          vector as _vector)
 
 #: Inertia of the paper's vehicle (Section 5), kg m^2.
-J_PAPER = ((2.2e-3, 0.0, 0.0), (0.0, 2.9e-3, 0.0), (0.0, 0.0, 5.3e-3))
+J_PAPER = paper.J
 
 
 class QuadrotorPlant:
@@ -75,7 +77,7 @@ class QuadrotorPlant:
     ``T_max``) or torque command (outside ``tau_max``) was clipped.
     """
 
-    def __init__(self, m=0.55, J=J_PAPER, g=9.81, p0=ZERO3, v0=ZERO3, q0=Q_IDENTITY,
+    def __init__(self, m=paper.M, J=J_PAPER, g=paper.G, p0=ZERO3, v0=ZERO3, q0=Q_IDENTITY,
                  w0=ZERO3, ground=True, substeps=4, T_max=0.0, tau_max=ZERO3):
         self.m = positive("m", m)
         self.J, self.Jinv = _inertia(J)
@@ -106,6 +108,17 @@ class QuadrotorPlant:
         self.p, self.v, self.q, self.w, self.landed = self._initial
         self.clipped_T = 0
         self.clipped_tau = 0
+
+    @property
+    def roll_pitch_yaw(self):
+        """(phi, theta, psi): the Z-Y-X Euler angles of R(q) (3), rad; psi in (-pi, pi]."""
+        yaw, pitch, roll = euler_zyx(self.q)
+        return roll, pitch, yaw
+
+    @property
+    def on_ground(self) -> float:
+        """1.0 while the vehicle rests on the ground, else 0.0."""
+        return 1.0 if self.landed else 0.0
 
     def state(self):
         """``[p (3), v (3), q (4, scalar last), w (3), landed, clipped_T, clipped_tau]``:

@@ -1,31 +1,37 @@
 """The shared FMI 2.0 co-simulation adapter of the quadfmu FMUs (pythonfmu).
 
-A slave declares its ports in three tables and maps them to a plain model
-object from ``quadfmu.plant`` or ``quadfmu.controllers``:
+A slave declares its ports in three tables of :mod:`quadfmu.fmus.ports` entries, each
+named after what it carries in the model, and builds the model it adapts (a plain model
+from ``quadfmu.plant`` or ``quadfmu.controllers``) in ``make_model``:
 
-* ``PARAMETERS``: (name, type, start, description); Real parameters are
-  ``fixed``, Integer/Boolean/String parameters too (set before initialization);
-* ``INPUTS``: (name, type, start, description); Real inputs are continuous,
-  Integer/Boolean inputs discrete (set by events);
-* ``OUTPUTS``: (name, description), Real, ``initial = calculated`` (see below).
+* ``PARAMETERS``: the model is built as ``Model(**parameters)``, by name; Real
+  parameters and Integer/Boolean/String parameters are ``fixed`` (set before
+  initialization ends);
+* ``INPUTS``: passed by name to the model's ``compute`` (a slave with feedthrough) or
+  ``step`` method (a plant or source, whose ``t`` and ``h`` arguments, when it has them,
+  get the communication point and step); Real inputs are continuous, Integer/Boolean
+  inputs discrete (set by events);
+* ``OUTPUTS``: Real, read by name from what ``compute`` returns, or from the model's
+  attributes after ``step``.
 
-Every description carries the unit in square brackets and the frame.
+Every description carries the unit in square brackets and the frame. A slave adds no
+equation: only ports, parameters, state and status.
 
-Status contract (no Python exception ever escapes to the host, because
-pythonfmu maps one to fmi2Fatal):
+Status contract (no Python exception ever escapes to the host, because pythonfmu maps
+one to fmi2Fatal):
 
-* an invalid parameter is logged with fmi2Error status at
-  exitInitializationMode, naming the parameter; the FMU then refuses every
-  doStep with fmi2Discard, repeating the message;
-* a NaN or Inf input at doStep is logged and the step returns fmi2Discard;
-  outputs keep their last valid values;
+* an invalid parameter is logged with fmi2Error status at exitInitializationMode,
+  naming the parameter; the FMU then refuses every doStep with fmi2Discard, repeating
+  the message;
+* a NaN or Inf input at doStep is logged and the step returns fmi2Discard; outputs keep
+  their last valid values;
 * any unexpected error in the model is logged and returns fmi2Discard.
 
 Step semantics: ``doStep(t, h)`` samples the inputs at t. A controller
-(``FEEDTHROUGH = True``) computes its command from them and holds it over
-[t, t+h); a plant or source (``FEEDTHROUGH = False``) integrates over
-[t, t+h) and its outputs are then the values at t+h. Outputs of a slave
-without feedthrough are declared with ``dependencies=""``.
+(``FEEDTHROUGH = True``) computes its command from them and holds it over [t, t+h);
+a plant or source (``FEEDTHROUGH = False``) integrates over [t, t+h) and its outputs
+are then the values at t+h. Outputs of a slave without feedthrough are declared with
+``dependencies=""``.
 
 Initialization and direct feedthrough: every output is ``initial="calculated"``
 and listed in ``ModelStructure/InitialUnknowns`` with what it depends on (a
@@ -44,14 +50,17 @@ variable and the model's internal state (integrators, latches, filters).
 """
 from __future__ import annotations
 
+import inspect
 import math
 import traceback
+from operator import itemgetter
 from xml.etree.ElementTree import SubElement
 
 from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variability
 from pythonfmu.variables import Boolean, Integer, Real, String
 
+from quadfmu import __version__
 from quadfmu.plant.validation import ParameterError
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
@@ -59,11 +68,12 @@ _CAST = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
 
 class QuadfmuSlave(Fmi2Slave):
-    """Base class: declarative ports, a flat value store, and the status contract."""
+    """Base class: port tables bound to the model by name, a flat value store, and the
+    status contract."""
 
     author = "quadfmu"
     license = "MIT"
-    version = "0.1.0"
+    version = __version__
     PARAMETERS: tuple = ()
     INPUTS: tuple = ()
     OUTPUTS: tuple = ()
@@ -75,21 +85,25 @@ class QuadfmuSlave(Fmi2Slave):
         self.description = self.DESCRIPTION
         self._values = []            # value store, indexed by value reference
         self._types = []
-        self.vr = {}                 # name -> value reference
-        for name, typ, start, desc in self.PARAMETERS:
-            self._declare(name, typ, start, desc, Fmi2Causality.parameter, Fmi2Variability.fixed, None)
-        for name, typ, start, desc in self.INPUTS:
-            var = Fmi2Variability.continuous if typ == "Real" else Fmi2Variability.discrete
-            self._declare(name, typ, start, desc, Fmi2Causality.input, var, None)
-        for name, desc in self.OUTPUTS:
-            self._declare(name, "Real", 0.0, desc, Fmi2Causality.output, Fmi2Variability.continuous,
-                          Fmi2Initial.calculated)
-        self._fixed_vrs = frozenset(self.vr[n] for n, *_ in self.PARAMETERS)
+        self.vr = {}                 # FMI variable name -> value reference
+        for port in self.PARAMETERS:
+            self._declare(port, Fmi2Causality.parameter, Fmi2Variability.fixed, None)
+        for port in self.INPUTS:
+            var = Fmi2Variability.continuous if port.type == "Real" else Fmi2Variability.discrete
+            self._declare(port, Fmi2Causality.input, var, None)
+        for port in self.OUTPUTS:
+            self._declare(port, Fmi2Causality.output, Fmi2Variability.continuous, Fmi2Initial.calculated)
+        self._fixed_vrs = frozenset(self.vr[n] for port in self.PARAMETERS for n in port.names)
         self._checked = {(op, t): None for op in ("get", "set") for t in _TYPES}
         self._initialized = False
-        self._in_vrs = [self.vr[n] for n, *_ in self.INPUTS]
-        self._real_in_vrs = [self.vr[n] for n, t, *_ in self.INPUTS if t == "Real"]
-        self._out0 = self.vr[self.OUTPUTS[0][0]] if self.OUTPUTS else len(self._values)
+        self._real_in_vrs = [self.vr[n] for port in self.INPUTS if port.type == "Real" for n in port.names]
+        self._out0 = self.vr[self.OUTPUTS[0].names[0]] if self.OUTPUTS else len(self._values)
+        self._param_readers = [(port.name, self._reader(port)) for port in self.PARAMETERS]
+        vrs = self._real_in_vrs
+        self._real_inputs = (itemgetter(*vrs) if len(vrs) > 1 else (lambda store, i=vrs[0]: (store[i],))
+                             if vrs else None)
+        self._publish = self._output_writer()
+        self._call = None            # the model's compute or step, bound to the inputs by name
         self.model = None
         self.error = None            # the message that makes this instance refuse to step
         self.time = 0.0
@@ -101,28 +115,91 @@ class QuadfmuSlave(Fmi2Slave):
         self._fresh = False
 
     # -- declaration -----------------------------------------------------
-    def _declare(self, name, typ, start, desc, causality, variability, initial):
-        vr = len(self._values)
-        self._values.append(_CAST[typ](start))
-        self._types.append(typ)
-        self.vr[name] = vr
+    def _declare(self, port, causality, variability, initial):
+        cast = _CAST[port.type]
         values = self._values
+        output = causality == Fmi2Causality.output
+        for name, start, desc in port.variables:
+            vr = len(values)
+            values.append(cast(0.0 if output else start))     # outputs are calculated
+            self._types.append(port.type)
+            self.vr[name] = vr
 
-        def getter(vr=vr):
-            return values[vr]
+            def getter(vr=vr):
+                return values[vr]
 
-        def setter(x, vr=vr, cast=_CAST[typ]):
-            values[vr] = cast(x)
+            def setter(x, vr=vr, cast=cast):
+                values[vr] = cast(x)
 
-        self.register_variable(_TYPES[typ](name, causality=causality, variability=variability,
-                                           initial=initial, description=desc,
-                                           getter=getter, setter=setter))
+            self.register_variable(_TYPES[port.type](name, causality=causality, variability=variability,
+                                                     initial=initial, description=desc,
+                                                     getter=getter, setter=setter))
+
+    def _reader(self, port):
+        return port.reader([self.vr[n] for n in port.names])
+
+    def _value_expr(self, port) -> str:
+        """Python source that reads a port's model value from the value store ``v``."""
+        vrs = [self.vr[n] for n in port.names]
+        if port.kind == "scalar":
+            return f"v[{vrs[0]}]"
+        if port.kind == "vector":
+            return "(" + ", ".join(f"v[{i}]" for i in vrs) + ",)"
+        xx, yy, zz, xy, xz, yz = (f"v[{i}]" for i in vrs)          # the inertia tensor
+        return f"(({xx}, {xy}, {xz}), ({xy}, {yy}, {yz}), ({xz}, {yz}, {zz}))"
+
+    def _output_writer(self):
+        """A function that writes the outputs, read by name from an object (what compute
+        returns, or the model), into the value store in one slice. It is generated from
+        the output table once, so that the 100 Hz path runs no Python loop over the ports."""
+        if not self.OUTPUTS:
+            return lambda obj: None
+        for port in self.OUTPUTS:
+            if not port.name.isidentifier():
+                raise ValueError(f"output port name {port.name!r} is not an identifier")
+        fields = ", ".join(f"*o.{p.name}" if p.size else f"o.{p.name}" for p in self.OUTPUTS)
+        source = f"def publish(o):\n    store[{self._out0}:] = ({fields},)\n"
+        scope = {"store": self._values}
+        exec(compile(source, f"<{type(self).__name__} outputs>", "exec"), scope)
+        return scope["publish"]
+
+    def _bind_model(self):
+        """The model's compute (feedthrough) or step method, called with the inputs by name:
+        ``call(t, h)``. Its leading arguments ``t`` and ``h`` (if it has them) get the
+        communication point and the step; every other argument named like an input port gets
+        that input; the rest keep their defaults. The call is generated once from the input
+        table and the method's signature (no per-step loop over the ports)."""
+        method = getattr(self.model, "compute" if self._lazy else "step")
+        ports = {port.name: port for port in self.INPUTS}
+        params = list(inspect.signature(method).parameters.values())
+        lead = []
+        while params and params[0].name in ("t", "h") and params[0].name not in ports:
+            lead.append(params.pop(0).name)
+        args = list(lead)
+        bound = set()
+        for prm in params:
+            port = ports.get(prm.name)
+            if port is None:
+                if prm.default is inspect.Parameter.empty:
+                    raise TypeError(f"{type(self.model).__name__}.{method.__name__}: argument "
+                                    f"'{prm.name}' has no input port")
+                break
+            args.append(self._value_expr(port))
+            bound.add(prm.name)
+        unbound = set(ports) - bound
+        if unbound:
+            raise TypeError(f"{type(self.model).__name__}.{method.__name__} takes no argument "
+                            f"named {sorted(unbound)}")
+        source = f"def call(t, h):\n    return method({', '.join(args)})\n"
+        scope = {"method": method, "v": self._values}
+        exec(compile(source, f"<{type(self).__name__} inputs>", "exec"), scope)
+        return scope["call"]
 
     def to_xml(self, model_options=dict()):
         root = super().to_xml(model_options)
         index = {v.name: i + 1 for i, v in enumerate(self.vars.values())}
-        inputs = sorted(index[n] for n, *_ in self.INPUTS)
-        params = sorted(index[n] for n, *_ in self.PARAMETERS)
+        inputs = sorted(index[n] for port in self.INPUTS for n in port.names)
+        params = sorted(index[n] for port in self.PARAMETERS for n in port.names)
         structure = root.find("ModelStructure")
         if not self.FEEDTHROUGH:
             for unknown in structure.iter("Unknown"):
@@ -131,7 +208,7 @@ class QuadfmuSlave(Fmi2Slave):
         # or a source's follow its parameters (its initial state)
         known = sorted(inputs + params) if self.FEEDTHROUGH else params
         initial = SubElement(structure, "InitialUnknowns")
-        for name, _ in self.OUTPUTS:
+        for name in sorted((n for port in self.OUTPUTS for n in port.names), key=index.get):
             SubElement(initial, "Unknown", index=str(index[name]),
                        dependencies=" ".join(map(str, known)))
         return root
@@ -213,53 +290,54 @@ class QuadfmuSlave(Fmi2Slave):
 
     # -- helpers for subclasses ------------------------------------------
     def value(self, name):
+        """The value of the FMI variable ``name``."""
         return self._values[self.vr[name]]
 
-    def vector(self, *names):
-        v = self._values
-        return tuple(v[self.vr[n]] for n in names)
-
     def parameters(self) -> dict:
-        return {name: self._values[self.vr[name]] for name, *_ in self.PARAMETERS}
-
-    def publish(self, first_output: str, values):
-        """Write consecutive outputs starting at ``first_output``."""
-        i = self.vr[first_output]
-        self._values[i:i + len(values)] = values
+        """The model's constructor arguments: each parameter port's value, by port name."""
+        v = self._values
+        return {name: read(v) for name, read in self._param_readers}
 
     def refuse(self, message: str):
         self.error = message
         self.log(message, Fmi2Status.error)
 
     def _fmu_names(self, model_name: str) -> str:
-        """The FMU parameter(s) behind a model parameter name: 'm', 'J' -> 'J_xx', ...,
+        """The FMU parameter(s) behind a model parameter name: 'm'; 'J' -> 'J' (J_xx, ...);
         'Q_q[1]' -> 'Q_q_y'."""
         if model_name in self.vr:
             return f"'{model_name}'"
         base, _, index = model_name.partition("[")
-        if index:
-            candidate = f"{base}_{'xyz'[int(index.rstrip(']'))]}"
-            if candidate in self.vr:
-                return f"'{candidate}'"
-        group = [n for n, *_ in self.PARAMETERS if n.startswith(base + "_")]
-        return f"'{base}' ({', '.join(group)})" if group else f"'{model_name}'"
+        port = next((p for p in self.PARAMETERS if p.name == base), None)
+        if port is None:
+            return f"'{model_name}'"
+        if index and index.rstrip("]").isdigit() and int(index.rstrip("]")) < len(port.names):
+            return f"'{port.names[int(index.rstrip(']'))]}'"
+        return f"'{base}' ({', '.join(port.names)})" if len(port.names) > 1 else f"'{base}'"
 
-    # -- to be provided by each slave -------------------------------------
+    # -- what a slave may refine ---------------------------------------------
     def make_model(self, params: dict):
+        """The model, from the parameter ports by name: ``Model(**params)``. (A slave names
+        its model class in this method, not in a class attribute: pythonfmu's class lookup
+        breaks on a slave class attribute that holds a class when an FMU is instantiated a
+        second time in a process.)"""
         raise NotImplementedError
 
     def start(self):
-        """Publish the outputs at the start time (after the model is built); a slave
-        with feedthrough computes its outputs on demand instead."""
+        """After the model is built: a plant or source publishes its outputs at the start
+        time; a slave with feedthrough computes its outputs on demand instead."""
+        if not self._lazy:
+            self._publish(self.model)
 
     def step(self, t: float, h: float):
         """A slave without feedthrough: integrate over [t, t+h) and publish the outputs at t+h."""
-        raise NotImplementedError
+        self._call(t, h)
+        self._publish(self.model)
 
     def compute(self):
         """A slave with feedthrough: publish the outputs for the present inputs and model
         state, without changing that state."""
-        raise NotImplementedError
+        self._publish(self._call(self.time, 0.0))
 
     def commit(self, h: float):
         """A slave with feedthrough: commit the computed sample and advance over [t, t+h)."""
@@ -269,7 +347,7 @@ class QuadfmuSlave(Fmi2Slave):
     def _nonfinite_input(self):
         """The name and value of the first Real input that is NaN or infinite, or None."""
         store = self._values
-        if math.isfinite(sum(store[i] for i in self._real_in_vrs)):
+        if self._real_inputs is None or math.isfinite(sum(self._real_inputs(store))):
             return None
         for i in self._real_in_vrs:
             if not math.isfinite(store[i]):
@@ -330,6 +408,7 @@ class QuadfmuSlave(Fmi2Slave):
         self._fresh = False
         try:
             self.model = self.make_model(self.parameters())
+            self._call = self._bind_model()
             self.start()
         except ParameterError as exc:
             self.model = None
@@ -413,6 +492,7 @@ class QuadfmuSlave(Fmi2Slave):
             if state["model"] is not None:
                 if self.model is None:
                     self.model = self.make_model(self.parameters())
+                    self._call = self._bind_model()
                 self.set_model_state(state["model"])
         except Exception as exc:   # a state this FMU cannot take: refuse to step, never fmi2Fatal
             self.model = None

@@ -1,0 +1,20 @@
+"""quadfmu: the saturated body-frame quadrotor trajectory tracking controller of Madeiras,
+Cardeira, Oliveira, Batista and Silvestre (Drones 2024, 8(4), 163) as FMI 2.0 co-simulation
+FMUs, with a generic co-simulation orchestrator.
+
+Packages, in layers (each may import only those listed before it; tests/test_architecture.py
+enforces it):
+
+* ``quadfmu.paper``: the paper's parameter values (Table 1, Section 5);
+* ``quadfmu.plant``: the vehicle (rigid body, kinematics, parameter checks);
+* ``quadfmu.controllers``: the paper's laws, the baselines and the reference generator;
+* ``quadfmu.fmus``: the pythonfmu adapters of those models and the FMU builder;
+* ``quadfmu.orchestrator``: the generic co-simulation engine (knows FMI, not quadrotors);
+* ``quadfmu.interop``: compliance checks, other masters, SSP, host environments (generic);
+* ``quadfmu.report``: the paper's comparisons and analyses;
+* ``quadfmu.cli``: the ``quadfmu`` command line.
+
+This module is bundled inside every FMU: it imports nothing.
+"""
+
+__version__ = "0.2.0"
