@@ -20,7 +20,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import cmath
 from quadfmu.plant.validation import ParameterError, finite, positive
 
 ATTITUDE_CONVERSIONS = ("paper", "exact")

@@ -65,208 +65,29 @@ Failures
 """
 from __future__ import annotations
 
-import heapq
 import math
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .scenario import (ALGORITHMS, FmuSpec, ModelInfo, ResolvedSystem, Scenario,
-                       ScenarioError, Variable, load_scenario, resolve_system)
-from .units import (FmuUnit, InProcessUnit, LogEntry, UnitError, model_info_from_class,
-                    model_info_from_fmu)
+from .ordering import stepping_order
+from .resolve import ModelInfo, ResolvedSystem, Variable, resolve_system
+from . import metrics as _metrics
+from .fmi2 import status_name
+from .results import RunResult, RunStatus, VariantsResult
+from .schema import ALGORITHMS, FmuSpec, Scenario, ScenarioError
+from .units import FmuUnit, InProcessUnit, Unit, UnitError, model_info_from_class, model_info_from_fmu
+from .reader import load_scenario
 
-__all__ = ["RunResult", "VariantsResult", "Plan", "run_scenario", "run_system",
+__all__ = ["RunResult", "VariantsResult", "Plan", "Session", "run_scenario", "run_system",
            "prepare_system", "stepping_order", "Resolver"]
 
 Resolver = Callable[[str], Any] | Mapping[str, Any]
 
 ABORT_CHECK_EVERY = 64      # steps between divergence checks of the new records
-
-
-# --------------------------------------------------------------------------- results
-
-
-@dataclass
-class RunResult:
-    """The outcome of one simulation run (one variant)."""
-    scenario: str
-    variant: str | None
-    algorithm: str
-    in_process: bool
-    step_size: float
-    start_time: float
-    stop_time: float
-    names: list[str]
-    time: np.ndarray
-    values: np.ndarray               # shape (len(time), len(names))
-    status: str = "completed"        # completed | failed | diverged
-    message: str = ""
-    failure: dict[str, Any] | None = None   # phase, fmu, call, status, t
-    steps: int = 0                   # completed steps
-    wall_s: float = 0.0              # stepping loop only
-    total_s: float = 0.0             # loading, initialization, stepping, freeing, metrics
-    order: list[str] = field(default_factory=list)
-    logs: dict[str, list[LogEntry]] = field(default_factory=dict)
-    metrics: dict[str, Any] = field(default_factory=dict)      # name -> MetricValue
-    criteria: list[Any] = field(default_factory=list)          # CriterionResult
-    passed: bool = False
-    notes: list[str] = field(default_factory=list)             # scenario [[agree]] notes
-    # the buffer as read after initialization (row 0) and after each step (row k + 1):
-    # what the connections carried; ``values`` is its time-aligned form (align_rows)
-    exchanged: np.ndarray | None = None
-    sampled_at_start: np.ndarray | None = None    # per signal, see sampled_at_step_start
-
-    @property
-    def signals(self) -> dict[str, np.ndarray]:
-        return {n: self.values[:, i] for i, n in enumerate(self.names)}
-
-    def signal(self, name: str) -> np.ndarray:
-        try:
-            return self.values[:, self.names.index(name)]
-        except ValueError:
-            raise KeyError(f"signal {name!r} was not recorded (recorded: {', '.join(self.names)})") from None
-
-    @property
-    def sim_s(self) -> float:
-        """Simulation time reached (the last recorded communication point)."""
-        return float(self.time[-1]) if len(self.time) else self.start_time
-
-    @property
-    def bad_input(self) -> bool:
-        """The run failed before stepping: an FMU refused to instantiate or initialize."""
-        return bool(self.failure) and self.failure.get("phase") in ("instantiation", "initialization")
-
-
-@dataclass
-class VariantsResult:
-    """The outcome of a comparison: one RunResult per variant plus comparisons."""
-    scenario: str
-    variants: dict[str, RunResult]
-    comparisons: list[Any]
-    passed: bool
-
-    @property
-    def status(self) -> str:
-        for r in self.variants.values():
-            if r.status != "completed":
-                return r.status
-        return "completed"
-
-    @property
-    def message(self) -> str:
-        return "; ".join(f"{n}: {r.message}" for n, r in self.variants.items() if r.message)
-
-    @property
-    def bad_input(self) -> bool:
-        return any(r.bad_input for r in self.variants.values())
-
-
-# --------------------------------------------------------------------------- ordering
-
-
-def _precedence(system: ResolvedSystem, feedthrough_only: bool):
-    """Edges a -> b (a steps before b) with the connection that implies each."""
-    edges: dict[str, dict[str, list]] = {n: {} for n in system.fmus}
-    self_loops = []
-    for link in system.links:
-        a, b = link.src_fmu, link.dst_fmu
-        if link.feedthrough:
-            if a == b:
-                self_loops.append(link)
-                continue
-            edges[a].setdefault(b, []).append(("ft", link))
-        elif not feedthrough_only and a != b:
-            edges[b].setdefault(a, []).append(("state", link))
-    return edges, self_loops
-
-
-def _toposort(names: Sequence[str], edges: Mapping[str, Mapping[str, list]]):
-    rank = {n: i for i, n in enumerate(names)}
-    indeg = {n: 0 for n in names}
-    for a in names:
-        for b in edges[a]:
-            indeg[b] += 1
-    ready = [rank[n] for n in names if indeg[n] == 0]
-    heapq.heapify(ready)
-    out = []
-    while ready:
-        n = names[heapq.heappop(ready)]
-        out.append(n)
-        for b in edges[n]:
-            indeg[b] -= 1
-            if indeg[b] == 0:
-                heapq.heappush(ready, rank[b])
-    rest = [n for n in names if n not in set(out)]
-    return out, rest
-
-
-def _find_cycle(rest: Sequence[str], edges: Mapping[str, Mapping[str, list]]) -> list[str]:
-    rest_set = set(rest)
-    preds: dict[str, list[str]] = {n: [] for n in rest}
-    for a in rest:
-        for b in edges[a]:
-            if b in rest_set:
-                preds[b].append(a)
-    # every node left by Kahn's algorithm has a predecessor among them: walk back
-    seen: dict[str, int] = {}
-    path: list[str] = []
-    n = rest[0]
-    while n not in seen:
-        seen[n] = len(path)
-        path.append(n)
-        n = sorted(preds[n], key=list(rest).index)[0]
-    cycle = path[seen[n]:]
-    cycle.reverse()         # walking back gives the reversed order
-    # start the cycle at its first FMU in scenario order
-    i = min(range(len(cycle)), key=lambda j: list(rest).index(cycle[j]))
-    return cycle[i:] + cycle[:i]
-
-
-def stepping_order(system: ResolvedSystem, algorithm: str = "gauss-seidel") -> tuple[list[str], list[str]]:
-    """(stepping order, initialization exchange order) of the FMUs.
-
-    Raises a ScenarioError naming the loop when Gauss-Seidel cannot order them.
-    """
-    names = list(system.fmus)
-    sc = system.scenario
-    where = f" in variant '{system.variant}'" if system.variant else ""
-    ft_edges, self_loops = _precedence(system, feedthrough_only=True)
-    init_order, init_rest = _toposort(names, ft_edges)
-    if init_rest or self_loops:
-        init_order = names
-    if algorithm == "jacobi":
-        return names, init_order
-    if self_loops:
-        link = self_loops[0]
-        raise sc.error("connections", f"algebraic loop {link.src_fmu} -> {link.src_fmu} cannot be "
-                                      f"ordered{where} ({link.src_fmu}.{link.src.name} -> "
-                                      f"{link.dst_fmu}.{link.dst.name} has direct feedthrough)")
-    edges, _ = _precedence(system, feedthrough_only=False)
-    order, rest = _toposort(names, edges)
-    if rest:
-        cycle = _find_cycle(rest, edges)
-        steps = list(zip(cycle, cycle[1:] + cycle[:1]))
-        reasons = [edges[a][b][0] for a, b in steps]
-        loop = " -> ".join(cycle + cycle[:1])
-        if all(kind == "ft" for kind, _ in reasons):
-            conns = ", ".join(f"{l.src_fmu}.{l.src.name} -> {l.dst_fmu}.{l.dst.name}" for _, l in reasons)
-            raise sc.error("connections", f"algebraic loop {loop} cannot be ordered{where} (all of "
-                                          f"these outputs have direct feedthrough: {conns})")
-        parts = []
-        for (a, b), (kind, l) in zip(steps, reasons):
-            if kind == "ft":
-                parts.append(f"{a} before {b} ({l.src_fmu}.{l.src.name} -> {l.dst_fmu}.{l.dst.name} "
-                             "has direct feedthrough)")
-            else:
-                parts.append(f"{a} before {b} ({l.src_fmu}.{l.src.name} has no direct feedthrough, "
-                             f"so {a} samples it before {b} steps)")
-        raise sc.error("connections", f"loop {loop} cannot be ordered for Gauss-Seidel{where}: "
-                                      + "; ".join(parts) + " (algorithm = \"jacobi\" can run it)")
-    return order, init_order
 
 
 # --------------------------------------------------------------------------- plan
@@ -503,90 +324,183 @@ def _final_step(units: Mapping[str, Any], plan: Plan, final_units: Sequence[str]
     return out
 
 
-def run_system(refs: Mapping[str, tuple[Any, ModelInfo]], plan: Plan, in_process: bool = False) -> RunResult:
-    """Instantiate, initialize and step the units of a prepared system."""
-    system, sc = plan.system, plan.system.scenario
-    t_total = _time.perf_counter()
-    names = system.recorded
-    n_sig, n = len(names), plan.n_steps
-    h, t0 = sc.step_size, sc.start_time
-    units: dict[str, Any] = {}
-    for name in system.fmus:
-        ref, info = refs[name]
-        units[name] = InProcessUnit(name, ref, info) if in_process else FmuUnit(name, Path(ref), info)
-    at_start = sampled_at_step_start(system)
-    # units with direct feedthrough take one more step from t_N, so that the last row holds
-    # the outputs they compute from the values at t_N (FMI 2.0 computes outputs in doStep)
-    final_units = [name for name in system.fmus
-                   if any(system.infos[name].has_feedthrough(o) for o in system.infos[name].outputs)]
+@dataclass
+class _Stepped:
+    """How the stepping loop ended."""
+    filled: int                      # raw rows written
+    wall: float                      # seconds in the loop
+    failed_k: int = -1               # the step that failed (-1: none)
+    error: UnitError | None = None
+    diverged_row: int | None = None  # first raw row the abort guard flagged
 
-    buf = np.zeros(n_sig)
-    # raw[0]: read after initialization; raw[k + 1]: read after step k; one extra row for
-    # the exchange at the last point, which completes the signals sampled at t_N
-    raw = np.empty((n + 2, n_sig))
-    filled = 0                       # raw rows written
-    status, message, failure = "completed", "", None
-    wall = 0.0
-    phase = "instantiation"
-    diverged_at = None
 
-    def failure_dict(err: UnitError, phase: str) -> dict[str, Any]:
-        return {"phase": phase, "fmu": err.unit, "call": err.call,
-                "status": {2: "fmi2Discard", 3: "fmi2Error", 4: "fmi2Fatal"}.get(err.status, str(err.status)),
-                "t": err.t}
+def _failure(err: UnitError, phase: str) -> dict[str, Any]:
+    return {"phase": phase, "fmu": err.unit, "call": err.call, "status": status_name(err.status),
+            "t": err.t}
 
-    try:
+
+class Session:
+    """The units of one system, loaded once and reused from run to run.
+
+    ``run(plan)`` runs a plan of this system (the same FMUs; parameters, events and the
+    time grid may differ from run to run): the units are instantiated at the first run
+    and reset with fmi2Reset before each later one; a unit that returned fmi2Error or
+    fmi2Fatal is replaced by a new instance. ``close()`` terminates and frees them (a
+    library that returned fmi2Fatal is not called again, not even freed).
+    """
+
+    def __init__(self, refs: Mapping[str, tuple[Any, ModelInfo]], in_process: bool = False):
+        self.refs = dict(refs)
+        self.in_process = in_process
+        self.units: dict[str, Unit] = {}
+        self.runs = 0
+
+    def _new_unit(self, name: str) -> Unit:
+        ref, info = self.refs[name]
+        return InProcessUnit(name, ref, info) if self.in_process else FmuUnit(name, Path(ref), info)
+
+    def _prepare_units(self, names: Sequence[str]) -> None:
+        """Fresh or reset instances of the units, instantiated (raises UnitError)."""
+        for name in names:
+            u = self.units.get(name)
+            if u is not None and u.instantiated and not (u.fatal or u.errored):
+                u.reset()
+                continue
+            if u is not None and not u.fatal:
+                u.free()
+            u = self.units[name] = self._new_unit(name)
+            u.instantiate()
+
+    def __enter__(self) -> "Session":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        units = list(self.units.values())
+        fatal_libs = {u.library for u in units if u.fatal}
+        for u in units:
+            if u.library not in fatal_libs:
+                u.terminate()
+        for u in units:
+            if u.library not in fatal_libs:
+                u.free()
+        self.units = {}
+
+    # ---- one run ---------------------------------------------------------------------
+    def run(self, plan: Plan) -> RunResult:
+        system, sc = plan.system, plan.system.scenario
+        t_total = _time.perf_counter()
+        names = system.recorded
+        n_sig, n = len(names), plan.n_steps
+        h, t0 = sc.step_size, sc.start_time
+        at_start = sampled_at_step_start(system)
+        # units with direct feedthrough take one more step from t_N, so that the last row
+        # holds the outputs they compute from the values at t_N (FMI 2.0 computes outputs
+        # in doStep)
+        final_units = [name for name in system.fmus
+                       if any(system.infos[name].has_feedthrough(o) for o in system.infos[name].outputs)]
+        buf = np.zeros(n_sig)
+        # raw[0]: read after initialization; raw[k + 1]: read after step k; one extra row
+        # for the step from the last point, which completes the signals sampled at t_N
+        raw = np.empty((n + 2, n_sig))
+        marks = {name: u.log.mark() for name, u in self.units.items()}
+        status, message, failure = RunStatus.COMPLETED, "", None
+        stepped = _Stepped(filled=0, wall=0.0)
+        phase = "instantiation"
         try:
-            for u in units.values():
-                u.instantiate()
-            phase = "initialization"
-            t_end = t0 + n * h
-            for name, u in units.items():
-                u.setup_experiment(t0, t_end + h if name in final_units else t_end)
-                if system.parameters[name]:
-                    u.set_values(system.parameters[name])
-            for u in units.values():
-                u.enter_initialization_mode()
-            for name, u in units.items():
-                ins = plan.inputs[name]
-                u.bind(buf, [v for v, _ in ins], [c for _, c in ins],
-                       system.record_vars[name], plan.offsets[name])
-            # consistent initial values: propagate outputs to inputs in the feedthrough
-            # order until nothing changes (one pass settles an acyclic system)
-            for name in plan.init_order:
-                _ok(units[name].read_outputs(), units[name])
-            for _ in range(MAX_INIT_PASSES):
-                before = buf.copy()
-                _exchange(units, plan.init_order, True)
-                if np.array_equal(before, buf, equal_nan=True):
-                    break
-            for u in units.values():
-                u.exit_initialization_mode()
+            self._prepare_units(system.fmus)
             for name in system.fmus:
-                _ok(units[name].read_outputs(), units[name])
+                marks.setdefault(name, 0)
+            phase = "initialization"
+            self._initialize(plan, buf, final_units)
         except UnitError as e:
-            status, failure = "failed", failure_dict(e, phase)
+            status, failure = RunStatus.FAILED, _failure(e, phase)
             message = str(e) if phase == "initialization" or e.call != "fmi2Instantiate" else \
                 f"{e.unit}: instantiation failed: {e.message}"
-            raise _Stop from None
-        raw[0] = buf
-        filled = 1
-        phase = "step"
+        else:
+            raw[0] = buf
+            stepped = self._step(plan, buf, raw)
+            if stepped.error is not None:
+                status, failure, message = RunStatus.FAILED, _failure(stepped.error, "step"), str(stepped.error)
+        units = self.units
 
-        # ---- stepping loop -------------------------------------------------------
+        # ---- time-aligned record: row k holds every signal at t_k -----------------
+        filled = stepped.filled
+        rows = filled if stepped.diverged_row is None else min(filled, stepped.diverged_row + 1)
+        if rows and status == RunStatus.COMPLETED:
+            # the signals sampled at t_{rows-1} come from the read after step rows-1; after
+            # the last step the units with feedthrough take one more step (and only they)
+            if rows == filled:
+                raw[filled] = _final_step(units, plan, final_units, buf, t0 + (filled - 1) * h, h)
+        elif rows:
+            raw[rows] = np.nan       # not computed: the run stopped at that point
+        values = align_rows(raw[:rows + 1], at_start) if rows else np.empty((0, n_sig))
+        if plan.abort_cols and rows and (stepped.diverged_row is not None or status == RunStatus.COMPLETED):
+            bad = _first_bad_row(values, 0, rows, plan.abort_cols, plan.max_abs)
+            if bad is not None:
+                rows = bad + 1
+                values = values[:rows]
+                status, message = RunStatus.DIVERGED, _diverged_message(plan, names, values[bad], t0 + bad * h)
+
+        self.runs += 1
+        result = RunResult(
+            scenario=sc.name, variant=system.variant, algorithm=plan.algorithm,
+            in_process=self.in_process, step_size=h, start_time=t0, stop_time=sc.stop_time,
+            names=list(names), time=t0 + np.arange(rows) * h, values=values, status=status,
+            message=message, failure=failure, steps=max(rows - 1, 0), wall_s=stepped.wall,
+            order=list(plan.order),
+            logs={name: list(units[name].log.entries[marks.get(name, 0):]) for name in system.fmus
+                  if name in units},
+            exchanged=raw[:filled].copy(), sampled_at_start=at_start, notes=list(system.notes))
+        result.total_s = _time.perf_counter() - t_total
+        return result
+
+    def _initialize(self, plan: Plan, buf: np.ndarray, final_units: Sequence[str]) -> None:
+        system, sc = plan.system, plan.system.scenario
+        units = self.units
+        t0, t_end = sc.start_time, sc.start_time + plan.n_steps * sc.step_size
+        for name in system.fmus:
+            u = units[name]
+            u.setup_experiment(t0, t_end + sc.step_size if name in final_units else t_end)
+            if system.parameters[name]:
+                u.set_values(system.parameters[name])
+        for name in system.fmus:
+            units[name].enter_initialization_mode()
+        for name in system.fmus:
+            ins = plan.inputs[name]
+            units[name].bind(buf, [v for v, _ in ins], [c for _, c in ins],
+                             system.record_vars[name], plan.offsets[name])
+        # consistent initial values: propagate outputs to inputs in the feedthrough order
+        # until nothing changes (one pass settles an acyclic system)
+        for name in plan.init_order:
+            _ok(units[name].read_outputs(), units[name])
+        for _ in range(MAX_INIT_PASSES):
+            before = buf.copy()
+            _exchange(units, plan.init_order, True)
+            if np.array_equal(before, buf, equal_nan=True):
+                break
+        for name in system.fmus:
+            units[name].exit_initialization_mode()
+        for name in system.fmus:
+            _ok(units[name].read_outputs(), units[name])
+
+    def _step(self, plan: Plan, buf: np.ndarray, raw: np.ndarray) -> _Stepped:
+        """The stepping loop: events, then every unit's step, then the record of the point;
+        the abort guard looks at the new records every ABORT_CHECK_EVERY steps."""
+        sc, units = plan.system.scenario, self.units
+        n, h, t0 = plan.n_steps, sc.step_size, sc.start_time
         ordered = [units[name] for name in plan.order]
         gs = plan.algorithm == "gauss-seidel"
         step_fns = [u.set_and_step if gs else u.step for u in ordered]
         set_fns = [] if gs else [u.set_inputs for u in ordered if u.has_inputs]
-        events = list(plan.events)
+        events = plan.events
         ev_i = 0
         next_ev = events[0][0] if events else -1
-        guard = bool(plan.abort_cols)
-        check_every = ABORT_CHECK_EVERY if guard else n + 1
+        check_every = ABORT_CHECK_EVERY if plan.abort_cols else n + 1
         next_check = check_every
         checked = 0
-        failed_k = -1
-        event_error = None
         w0 = _time.perf_counter()
         for k in range(n):
             if k == next_ev:
@@ -596,106 +510,52 @@ def run_system(refs: Mapping[str, tuple[Any, ModelInfo]], plan: Plan, in_process
                         units[fmu].set_values(pairs, t0 + k * h)
                         ev_i += 1
                 except UnitError as e:
-                    event_error = e
-                    failed_k = k
-                    break
+                    return _Stepped(filled=k + 1, wall=_time.perf_counter() - w0, failed_k=k, error=e)
                 next_ev = events[ev_i][0] if ev_i < len(events) else -1
             t = t0 + k * h
-            ok = True
+            failed = False
             for f in set_fns:          # Jacobi only: every FMU reads the previous point first
                 if f() > 1:
-                    ok = False
+                    failed = True
                     break
-            if ok:
+            if not failed:
                 for f in step_fns:
                     if f(t, h) > 1:
-                        ok = False
+                        failed = True
                         break
-            if not ok:
-                failed_k = k
-                break
+            if failed:
+                err = next(u.failure for u in ordered if u.failure is not None)
+                if err.t is None:
+                    err.t = t
+                return _Stepped(filled=k + 1, wall=_time.perf_counter() - w0, failed_k=k, error=err)
             raw[k + 1] = buf
             if k >= next_check:
                 next_check = k + check_every
                 bad = _first_bad_row(raw, checked, k + 2, plan.abort_cols, plan.max_abs)
                 checked = k + 2
                 if bad is not None:
-                    filled = k + 2
-                    raise _Diverged(bad)
+                    return _Stepped(filled=k + 2, wall=_time.perf_counter() - w0, diverged_row=bad)
         wall = _time.perf_counter() - w0
-        filled = (failed_k + 1) if failed_k >= 0 else n + 1
-        if failed_k >= 0:
-            err = event_error or next(u.failure for u in ordered if u.failure is not None)
-            if err.t is None:
-                err.t = t0 + failed_k * h
-            status, failure, message = "failed", failure_dict(err, "step"), str(err)
-        elif guard:
-            bad = _first_bad_row(raw, checked, filled, plan.abort_cols, plan.max_abs)
-            if bad is not None:
-                raise _Diverged(bad)
-    except _Diverged as d:
-        wall = wall or (_time.perf_counter() - w0)
-        diverged_at = d.row
-    except _Stop:
-        pass
-
-    # ---- time-aligned record: row k holds every signal at t_k ---------------------
-    rows = filled
-    if diverged_at is not None:
-        rows = min(rows, diverged_at + 1)
-    if rows and status == "completed":
-        # the signals sampled at t_{rows-1} come from the read after step rows-1; after the
-        # last step the units with feedthrough take one more step (and only they)
-        if rows == filled:
-            raw[filled] = _final_step(units, plan, final_units, buf, t0 + (filled - 1) * h, h)
-    elif rows:
-        raw[rows] = np.nan           # not computed: the run stopped at that point
-    values = align_rows(raw[:rows + 1], at_start) if rows else np.empty((0, n_sig))
-    if diverged_at is not None or (status == "completed" and plan.abort_cols and rows):
-        bad = _first_bad_row(values, 0, rows, plan.abort_cols, plan.max_abs)
-        if bad is not None:
-            rows = bad + 1
-            values = values[:rows]
-            row = values[bad, plan.abort_cols]
-            bad_cols = [c for c, v in zip(plan.abort_cols, row)
-                        if not (math.isfinite(v) and abs(v) <= plan.max_abs)]
-            what = ", ".join(f"{names[c]} = {_fmt(values[bad, c])}" for c in bad_cols[:3])
-            more = f" (and {len(bad_cols) - 3} more)" if len(bad_cols) > 3 else ""
-            status = "diverged"
-            limit = f" (|value| > {_fmt(plan.max_abs)} or not finite)" if plan.max_abs < math.inf else ""
-            message = f"diverged at t = {_fmt(t0 + bad * h)} s: {what}{more}{limit}"
-
-    fatal_libs = {u.library for u in units.values() if u.fatal}
-    for u in units.values():
-        if u.library in fatal_libs:
-            continue
-        u.terminate()
-    for u in units.values():
-        if u.library in fatal_libs:
-            continue
-        u.free()
-
-    result = RunResult(
-        scenario=sc.name, variant=system.variant, algorithm=plan.algorithm, in_process=in_process,
-        step_size=h, start_time=t0, stop_time=sc.stop_time, names=list(names),
-        time=t0 + np.arange(rows) * h, values=values, status=status, message=message,
-        failure=failure, steps=max(rows - 1, 0), wall_s=wall, order=list(plan.order),
-        logs={name: list(u.log.entries) for name, u in units.items()},
-        exchanged=raw[:filled].copy(), sampled_at_start=at_start, notes=list(system.notes))
-    result.total_s = _time.perf_counter() - t_total
-    return result
+        bad = _first_bad_row(raw, checked, n + 1, plan.abort_cols, plan.max_abs)
+        return _Stepped(filled=n + 1, wall=wall, diverged_row=bad)
 
 
-class _Stop(Exception):
-    pass
+def _diverged_message(plan: Plan, names: Sequence[str], row: np.ndarray, t: float) -> str:
+    vals = row[plan.abort_cols]
+    bad_cols = [c for c, v in zip(plan.abort_cols, vals) if not (math.isfinite(v) and abs(v) <= plan.max_abs)]
+    what = ", ".join(f"{names[c]} = {_fmt(row[c])}" for c in bad_cols[:3])
+    more = f" (and {len(bad_cols) - 3} more)" if len(bad_cols) > 3 else ""
+    limit = f" (|value| > {_fmt(plan.max_abs)} or not finite)" if plan.max_abs < math.inf else ""
+    return f"diverged at t = {_fmt(t)} s: {what}{more}{limit}"
 
 
-class _Diverged(Exception):
-    def __init__(self, row: int):
-        self.row = row
+def run_system(refs: Mapping[str, tuple[Any, ModelInfo]], plan: Plan, in_process: bool = False) -> RunResult:
+    """Instantiate, initialize and step the units of a prepared system, then free them."""
+    with Session(refs, in_process) as session:
+        return session.run(plan)
 
 
-def _ok(status: int, unit: Any) -> None:
+def _ok(status: int, unit: Unit) -> None:
     if status > 1:
         raise unit.failure
 
@@ -717,8 +577,6 @@ def run_scenario(path_or_scenario: str | Path | Scenario, resolver: Resolver | N
     the result (``status``, ``message``, ``failure``) with the records up to the
     failure.
     """
-    from . import metrics as _metrics
-
     scenario = path_or_scenario if isinstance(path_or_scenario, Scenario) else load_scenario(path_or_scenario)
     if algorithm is not None and algorithm not in ALGORITHMS:
         raise ScenarioError(scenario.file, None, f"unknown algorithm {algorithm!r} (one of "
@@ -755,6 +613,6 @@ def run_scenario(path_or_scenario: str | Path | Scenario, resolver: Resolver | N
         passed = all(r.passed for r in runs.values()) and all(c.passed for c in comps)
         out = VariantsResult(scenario=scenario.name, variants=runs, comparisons=comps, passed=passed)
     if out_dir is not None:
-        from . import report
-        report.write_outputs(scenario, out, Path(out_dir), plots=plots)
+        from . import outputs          # matplotlib, only when files are written
+        outputs.write_outputs(scenario, out, Path(out_dir), plots=plots)
     return out

@@ -45,12 +45,13 @@ from __future__ import annotations
 
 import math
 import operator
-from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from .scenario import ComparisonSpec, CriterionSpec, MetricSpec, Scenario
+from .results import (ComparisonResult, CriterionResult, MetricValue, RunResult, _describe,
+                      json_number)
+from .schema import CriterionSpec, MetricSpec, Scenario
 
 __all__ = ["MetricValue", "CriterionResult", "ComparisonResult", "compute_metric",
            "evaluate_metrics", "evaluate_criteria", "evaluate_run", "evaluate_comparisons",
@@ -63,100 +64,6 @@ OPS: dict[str, Callable[[float, float], bool]] = {
 def wrap_angle(x: np.ndarray) -> np.ndarray:
     """Wrap to (-pi, pi]."""
     return np.pi - np.remainder(np.pi - x, 2.0 * np.pi)
-
-
-def json_number(x: float) -> float | None:
-    """A float for JSON: None for +inf, -inf and NaN."""
-    if x is None:
-        return None
-    x = float(x)
-    return x if math.isfinite(x) else None
-
-
-def _describe(x: float) -> str:
-    if math.isnan(x):
-        return "nan"
-    return "+inf" if x > 0 else "-inf"
-
-
-@dataclass
-class MetricValue:
-    name: str
-    kind: str
-    components: list[float]          # one per component (one for scalar metrics)
-    vector: bool                     # reported as a list
-    labels: list[str] = field(default_factory=list)
-    notes: list[str] = field(default_factory=list)
-
-    @property
-    def value(self) -> float | list[float]:
-        return list(self.components) if self.vector else self.components[0]
-
-    def json_value(self) -> float | None | list[float | None]:
-        if self.vector:
-            return [json_number(c) for c in self.components]
-        return json_number(self.components[0])
-
-    def json_notes(self) -> list[str]:
-        out = list(self.notes)
-        for i, c in enumerate(self.components):
-            if not math.isfinite(c):
-                out.append(f"{self._prefix(i)}value is {_describe(c)}, written as null")
-        return out
-
-    def json_flags(self) -> str | list[str | None] | None:
-        """None when every component is finite; else "+inf"/"-inf"/"nan" (per component)."""
-        if all(math.isfinite(c) for c in self.components):
-            return None
-        flags = [None if math.isfinite(c) else _describe(c) for c in self.components]
-        return flags if self.vector else flags[0]
-
-    def _prefix(self, i: int) -> str:
-        if not self.vector:
-            return ""
-        label = self.labels[i] if i < len(self.labels) else str(i)
-        return f"component {i} ({label}): "
-
-
-@dataclass
-class CriterionResult:
-    name: str
-    metric: str
-    op: str
-    limit: float
-    value: float
-    passed: bool
-    note: str = ""
-
-    def as_dict(self) -> dict[str, Any]:
-        d = {"name": self.name, "metric": self.metric, "value": json_number(self.value),
-             "op": self.op, "limit": json_number(self.limit) if math.isfinite(self.limit) else str(self.limit),
-             "passed": self.passed}
-        if self.note:
-            d["note"] = self.note
-        return d
-
-
-@dataclass
-class ComparisonResult:
-    name: str
-    metric: str
-    variant: str
-    op: str
-    value: float | list[float]
-    against: dict[str, float | list[float]]
-    passed: bool
-    note: str = ""
-
-    def as_dict(self) -> dict[str, Any]:
-        def js(v):
-            return [json_number(x) for x in v] if isinstance(v, list) else json_number(v)
-        d = {"name": self.name, "metric": self.metric, "variant": self.variant, "op": self.op,
-             "value": js(self.value), "against": {k: js(v) for k, v in self.against.items()},
-             "passed": self.passed}
-        if self.note:
-            d["note"] = self.note
-        return d
 
 
 # --------------------------------------------------------------------------- computation
@@ -287,14 +194,14 @@ def evaluate_criteria(criteria: Sequence[CriterionSpec], metrics: Mapping[str, M
     return out
 
 
-def evaluate_run(scenario: Scenario, result: Any) -> None:
+def evaluate_run(scenario: Scenario, result: RunResult) -> None:
     """Fill a RunResult's metrics, criteria and passed flag."""
     result.metrics = evaluate_metrics(scenario, result.time, result.names, result.values)
     result.criteria = evaluate_criteria(scenario.criteria, result.metrics, result.variant)
     result.passed = result.status == "completed" and all(c.passed for c in result.criteria)
 
 
-def evaluate_comparisons(scenario: Scenario, runs: Mapping[str, Any]) -> list[ComparisonResult]:
+def evaluate_comparisons(scenario: Scenario, runs: Mapping[str, RunResult]) -> list[ComparisonResult]:
     out = []
     for c in scenario.comparisons:
         if c.variant not in runs or any(a not in runs for a in c.against):

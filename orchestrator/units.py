@@ -1,25 +1,20 @@
 """Simulation units: one FMU instance as the master drives it.
 
-Two kinds share one small interface:
+Two kinds implement the one :class:`Unit` interface:
 
-* :class:`FmuUnit` runs an FMI 2.0 co-simulation FMU through fmpy's ``FMU2Slave``.
-  The per-step calls go straight to the FMU's C functions ``fmi2SetReal``,
-  ``fmi2DoStep`` and ``fmi2GetReal`` with value-reference and value arrays prepared
-  once; the output values land directly in the master's signal buffer.
+* :class:`FmuUnit` runs an FMI 2.0 co-simulation FMU: fmpy loads the library and
+  instantiates it, and the per-step calls go straight to its C functions, typed by
+  :mod:`quadfmu.orchestrator.fmi2`, with value-reference and value arrays prepared once;
+  the output values land directly in the master's signal buffer.
 * :class:`InProcessUnit` drives a pythonfmu ``Fmi2Slave`` subclass directly in Python
   (``set_real``, ``do_step``, ``get_real``, ...; value references are the registration
   order), with no FMI binary, ctypes or fmpy in between.
 
-The interface used by the master:
-
-``instantiate()``, ``setup_experiment(start, stop)``, ``set_values(pairs)``,
-``enter_initialization_mode()``, ``exit_initialization_mode()``,
-``bind(buf, in_vars, in_src, out_vars, out_start)`` and then the bound callables
-``set_inputs() -> status``, ``step(t, h) -> status`` (doStep, then outputs into the
-buffer), ``set_and_step(t, h) -> status`` and ``read_outputs() -> status``, and finally
-``terminate()`` and ``free()``. Failures of the non-stepping calls raise
-:class:`UnitError`; the stepping callables return the FMI status (0 OK, 1 Warning,
-2 Discard, 3 Error, 4 Fatal) and leave the details in ``unit.failure``.
+Each kind supplies three primitives for its bound signals (set the inputs, doStep, read
+the outputs); :class:`_UnitBase.bind` composes them into the callables the master uses.
+Failures of the non-stepping calls raise :class:`UnitError`; the stepping callables
+return the FMI status (0 OK, 1 Warning, 2 Discard, 3 Error, 4 Fatal) and leave the
+details in ``unit.failure``.
 """
 from __future__ import annotations
 
@@ -33,33 +28,22 @@ import shutil
 import sys
 import tempfile
 import zipfile
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Protocol, Sequence
 from xml.etree.ElementTree import tostring
 
 import numpy as np
 
-from .scenario import ModelInfo, Variable
+from .fmi2 import Status, functions, one_line, status_name
+from .resolve import ModelInfo, Variable
+from .results import LogEntry
 
-__all__ = ["LogEntry", "UnitError", "FmuUnit", "InProcessUnit", "STATUS_NAMES",
-           "model_info_from_fmu", "model_info_from_class", "extract_fmu"]
+__all__ = ["Unit", "UnitError", "UnitLog", "FmuUnit", "InProcessUnit", "model_info_from_fmu",
+           "model_info_from_class", "extract_fmu"]
 
-OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
-STATUS_NAMES = {0: "fmi2OK", 1: "fmi2Warning", 2: "fmi2Discard", 3: "fmi2Error",
-                4: "fmi2Fatal", 5: "fmi2Pending"}
+OK, WARNING, DISCARD, ERROR, FATAL = (Status.OK, Status.WARNING, Status.DISCARD, Status.ERROR,
+                                      Status.FATAL)
 MAX_LOG_ENTRIES = 5000
-
-
-@dataclass(frozen=True)
-class LogEntry:
-    status: int
-    category: str
-    message: str
-
-    def as_dict(self) -> dict[str, Any]:
-        return {"status": STATUS_NAMES.get(self.status, str(self.status)),
-                "category": self.category, "message": self.message}
 
 
 class UnitError(Exception):
@@ -78,15 +62,10 @@ class UnitError(Exception):
     def __str__(self) -> str:
         at = f" at t={self.t:.6g}s" if self.t is not None else ""
         verb = "logged" if self.logged else "returned"
-        return f"{self.unit}: {self.call}{at} {verb} {STATUS_NAMES.get(self.status, self.status)}: {self.message}"
+        return f"{self.unit}: {self.call}{at} {verb} {status_name(self.status)}: {self.message}"
 
 
-def _one_line(text: str) -> str:
-    parts = [p.strip() for p in str(text).splitlines() if p.strip()]
-    return ": ".join(parts) if parts else ""
-
-
-class _Log:
+class UnitLog:
     """Collected log messages of one unit."""
 
     def __init__(self) -> None:
@@ -99,7 +78,7 @@ class _Log:
             cut = MAX_LOG_ENTRIES // 2
             del self.entries[100:100 + cut]
             self.dropped += cut
-        self.entries.append(LogEntry(int(status), category or "", _one_line(message)))
+        self.entries.append(LogEntry(int(status), category or "", one_line(message)))
 
     def mark(self) -> int:
         return len(self.entries)
@@ -122,6 +101,33 @@ class _Log:
         if recent:
             return recent[-1].message
         return "(the FMU logged no message)"
+
+
+class Unit(Protocol):
+    """What the master needs of one FMU instance."""
+    name: str
+    info: ModelInfo
+    log: UnitLog
+    library: str                  # instances that share it are freed (or not) together
+    fatal: bool                   # returned fmi2Fatal: no further calls at all
+    errored: bool                 # returned fmi2Error: only freeInstance allowed
+    failure: "UnitError | None"   # why the last stepping call failed
+    has_inputs: bool
+    set_inputs: Callable[[], int]
+    read_outputs: Callable[[], int]
+    step: Callable[[float, float], int]
+    set_and_step: Callable[[float, float], int]
+
+    def instantiate(self) -> None: ...
+    def reset(self) -> None: ...
+    def setup_experiment(self, start: float, stop: float) -> None: ...
+    def set_values(self, pairs: Sequence[tuple[Variable, Any]], t: float | None = None) -> None: ...
+    def enter_initialization_mode(self) -> None: ...
+    def exit_initialization_mode(self) -> None: ...
+    def bind(self, buf: np.ndarray, in_vars: Sequence[Variable], in_src: Sequence[int],
+             out_vars: Sequence[Variable], out_start: int) -> None: ...
+    def terminate(self) -> None: ...
+    def free(self) -> None: ...
 
 
 # --------------------------------------------------------------------------- model info
@@ -203,25 +209,98 @@ def extract_fmu(path: Path) -> Path:
     return d
 
 
+# --------------------------------------------------------------------------- shared
+
+
+class _UnitBase:
+    """State and the composition of the stepping callables shared by both kinds."""
+
+    kind = ""
+
+    def __init__(self, name: str, info: ModelInfo, library: str):
+        self.name = name
+        self.info = info
+        self.log = UnitLog()
+        self.fatal = False
+        self.errored = False
+        self.instantiated = False
+        self.initialized = False
+        self.failure: UnitError | None = None
+        self.library = library
+        self.has_inputs = False
+        self._mark = 0                # log mark at the start of the current stepping call
+
+    def _note_status(self, status: int) -> None:
+        if status >= FATAL:
+            self.fatal = True
+        elif status == ERROR:
+            self.errored = True
+
+    def _fail(self, call: str, status: int, t: float | None) -> int:
+        """Record a failed stepping call (its status and the message that explains it)."""
+        self._note_status(status)
+        self.failure = UnitError(self.name, call, status, self.log.explain(self._mark, status), t)
+        return status
+
+    @staticmethod
+    def _layout(buf: np.ndarray, in_vars: Sequence[Variable], in_src: Sequence[int]):
+        """The inputs sorted by their buffer column, and whether those columns are one
+        ascending run (then the values go straight from the buffer)."""
+        order = sorted(range(len(in_vars)), key=lambda i: in_src[i])
+        in_vars = [in_vars[i] for i in order]
+        src = np.array([in_src[i] for i in order], dtype=np.intp)
+        contiguous = len(in_vars) > 0 and bool(np.all(np.diff(src) == 1))
+        return in_vars, src, contiguous
+
+    def _compose(self, set_in: Callable[[float | None], int] | None,
+                 do_step: Callable[[float, float], int], get_out: Callable[[float | None], int] | None) -> None:
+        """The master's callables from the primitives (``None``: nothing to set or read)."""
+        entries = self.log.entries
+        unit = self
+
+        def nothing(t=None) -> int:
+            return 0
+
+        set_in = set_in or nothing
+        get_out = get_out or nothing
+
+        def set_inputs() -> int:
+            unit._mark = len(entries)
+            return set_in(None)
+
+        def read_outputs() -> int:
+            return get_out(None)
+
+        def step(t: float, h: float) -> int:
+            unit._mark = len(entries)
+            st = do_step(t, h)
+            return st if st > 1 else get_out(t + h)
+
+        def set_and_step(t: float, h: float) -> int:
+            unit._mark = len(entries)
+            st = set_in(t)
+            if st > 1:
+                return st
+            st = do_step(t, h)
+            return st if st > 1 else get_out(t + h)
+
+        self.set_inputs = set_inputs
+        self.read_outputs = read_outputs
+        self.step = step
+        self.set_and_step = set_and_step
+
+
 # --------------------------------------------------------------------------- FMI unit
 
 
-class FmuUnit:
-    """An FMI 2.0 co-simulation FMU instance run through fmpy's FMU2Slave."""
+class FmuUnit(_UnitBase):
+    """An FMI 2.0 co-simulation FMU instance, loaded and instantiated through fmpy."""
 
     kind = "fmi"
 
     def __init__(self, name: str, path: Path, info: ModelInfo):
-        self.name = name
+        super().__init__(name, info, "")
         self.path = Path(path)
-        self.info = info
-        self.log = _Log()
-        self.fatal = False            # returned fmi2Fatal: no further calls at all
-        self.errored = False          # returned fmi2Error: only freeInstance allowed
-        self.instantiated = False
-        self.initialized = False
-        self.failure: UnitError | None = None
-        self.library: str = ""
         self._fmu = None
 
     # -- setup ----------------------------------------------------------------
@@ -257,7 +336,7 @@ class FmuUnit:
             fmu = FMU2Slave(guid=self.info.guid, unzipDirectory=str(unzipdir),
                             modelIdentifier=self.info.model_identifier, instanceName=self.name)
         except Exception as e:
-            raise UnitError(self.name, "loading the FMU's library", ERROR, _one_line(str(e))) from None
+            raise UnitError(self.name, "loading the FMU's library", ERROR, one_line(str(e))) from None
         self._fmu = fmu
         resources = str(Path(unzipdir, "resources"))
         before = sys.path.count(resources)
@@ -277,27 +356,10 @@ class FmuUnit:
         worst = log.worst_since(mark)
         if worst >= ERROR:
             raise UnitError(self.name, "fmi2Instantiate", worst, log.explain(mark, worst), logged=True)
-        dll = fmu.dll
-        P = ctypes.POINTER
-        c_uint, c_double, c_int, c_void_p, c_size_t = (ctypes.c_uint, ctypes.c_double,
-                                                       ctypes.c_int, ctypes.c_void_p, ctypes.c_size_t)
-
-        def func(name: str, argtypes: list) -> Callable:
-            f = dll[name]              # a new function object, independent of fmpy's
-            f.argtypes = argtypes
-            f.restype = c_int
-            return f
-
-        self._setReal = func("fmi2SetReal", [c_void_p, P(c_uint), c_size_t, P(c_double)])
-        self._getReal = func("fmi2GetReal", [c_void_p, P(c_uint), c_size_t, P(c_double)])
-        self._setInteger = func("fmi2SetInteger", [c_void_p, P(c_uint), c_size_t, P(c_int)])
-        self._setBoolean = func("fmi2SetBoolean", [c_void_p, P(c_uint), c_size_t, P(c_int)])
-        self._setString = func("fmi2SetString", [c_void_p, P(c_uint), c_size_t, P(ctypes.c_char_p)])
-        self._doStep = func("fmi2DoStep", [c_void_p, c_double, c_double, c_int])
-        self._setup = func("fmi2SetupExperiment", [c_void_p, c_int, c_double, c_double, c_int, c_double])
-        self._enter = func("fmi2EnterInitializationMode", [c_void_p])
-        self._exit = func("fmi2ExitInitializationMode", [c_void_p])
-        self._terminate = func("fmi2Terminate", [c_void_p])
+        self._fn = functions(fmu.dll, ["fmi2SetReal", "fmi2GetReal", "fmi2SetInteger", "fmi2SetBoolean",
+                                       "fmi2SetString", "fmi2DoStep", "fmi2SetupExperiment",
+                                       "fmi2EnterInitializationMode", "fmi2ExitInitializationMode",
+                                       "fmi2Terminate", "fmi2Reset"])
 
     def _check(self, call: str, status: int, mark: int, t: float | None = None) -> None:
         """Raise for a failed call: a returned status above fmi2Warning, or a message
@@ -310,23 +372,25 @@ class FmuUnit:
         if worst >= ERROR:
             raise UnitError(self.name, call, worst, self.log.explain(mark, worst), t, logged=True)
 
-    def _note_status(self, status: int) -> None:
-        if status >= FATAL:
-            self.fatal = True
-        elif status == ERROR:
-            self.errored = True
+    def reset(self) -> None:
+        """fmi2Reset: back to the state after instantiation, for another run."""
+        mark = self.log.mark()
+        self._check("fmi2Reset", self._fn["fmi2Reset"](self._comp), mark)
+        self.initialized = False
+        self.failure = None
 
     def setup_experiment(self, start: float, stop: float) -> None:
         mark = self.log.mark()
-        self._check("fmi2SetupExperiment", self._setup(self._comp, 0, 0.0, start, 1, stop), mark)
+        self._check("fmi2SetupExperiment", self._fn["fmi2SetupExperiment"](self._comp, 0, 0.0, start, 1, stop),
+                    mark)
 
     def enter_initialization_mode(self) -> None:
         mark = self.log.mark()
-        self._check("fmi2EnterInitializationMode", self._enter(self._comp), mark)
+        self._check("fmi2EnterInitializationMode", self._fn["fmi2EnterInitializationMode"](self._comp), mark)
 
     def exit_initialization_mode(self) -> None:
         mark = self.log.mark()
-        self._check("fmi2ExitInitializationMode", self._exit(self._comp), mark)
+        self._check("fmi2ExitInitializationMode", self._fn["fmi2ExitInitializationMode"](self._comp), mark)
         self.initialized = True
 
     def set_values(self, pairs: Sequence[tuple[Variable, Any]], t: float | None = None) -> None:
@@ -338,13 +402,13 @@ class FmuUnit:
             n = len(items)
             vrs = (ctypes.c_uint * n)(*[v.vr for v, _ in items])
             if type_ == "Real":
-                f, vals = self._setReal, (ctypes.c_double * n)(*[float(x) for _, x in items])
+                f, vals = self._fn["fmi2SetReal"], (ctypes.c_double * n)(*[float(x) for _, x in items])
             elif type_ in ("Integer", "Enumeration"):
-                f, vals = self._setInteger, (ctypes.c_int * n)(*[int(x) for _, x in items])
+                f, vals = self._fn["fmi2SetInteger"], (ctypes.c_int * n)(*[int(x) for _, x in items])
             elif type_ == "Boolean":
-                f, vals = self._setBoolean, (ctypes.c_int * n)(*[1 if x else 0 for _, x in items])
+                f, vals = self._fn["fmi2SetBoolean"], (ctypes.c_int * n)(*[1 if x else 0 for _, x in items])
             elif type_ == "String":
-                f, vals = self._setString, (ctypes.c_char_p * n)(*[str(x).encode() for _, x in items])
+                f, vals = self._fn["fmi2SetString"], (ctypes.c_char_p * n)(*[str(x).encode() for _, x in items])
             else:
                 raise UnitError(self.name, "set", ERROR, f"cannot set {type_} variables")
             mark = self.log.mark()
@@ -364,81 +428,49 @@ class FmuUnit:
         the input values are passed straight from the buffer as well.
         """
         comp = self._comp
-        setr, getr, dostep = self._setReal, self._getReal, self._doStep
+        setr, getr, dostep = self._fn["fmi2SetReal"], self._fn["fmi2GetReal"], self._fn["fmi2DoStep"]
+        in_vars, src, contiguous = self._layout(buf, in_vars, in_src)
         n_in, n_out = len(in_vars), len(out_vars)
-        order = sorted(range(n_in), key=lambda i: in_src[i])
-        in_vars = [in_vars[i] for i in order]
-        src = np.array([in_src[i] for i in order], dtype=np.intp)
         in_vr = (ctypes.c_uint * max(n_in, 1))(*[v.vr for v in in_vars])
         out_vr = (ctypes.c_uint * max(n_out, 1))(*[v.vr for v in out_vars])
-        if n_out:
-            out_c = (ctypes.c_double * n_out).from_buffer(buf[out_start:out_start + n_out])
-        contiguous = n_in > 0 and bool(np.all(np.diff(src) == 1))
         in_np = None
         if contiguous:
             in_c = (ctypes.c_double * n_in).from_buffer(buf[src[0]:src[0] + n_in])
         elif n_in:
-            in_np = np.empty(n_in)
+            in_np = np.empty(n_in)                # inputs scattered in the buffer: gathered first
             in_c = (ctypes.c_double * n_in).from_buffer(in_np)
+        fail = self._fail
         take = np.take
-        unit = self
 
-        def fail(call: str, status: int, t: float | None) -> int:
-            unit._note_status(status)
-            unit.failure = UnitError(unit.name, call, status, unit.log.explain(mark_box[0], status), t)
-            return status
-
-        mark_box = [0]
-        log_entries = self.log.entries
-
-        gather = not contiguous      # inputs scattered in the buffer: copy them into in_np first
-
-        if n_in == 0:
-            def set_inputs() -> int:
-                return 0
-        else:
-            def set_inputs() -> int:
-                mark_box[0] = len(log_entries)
-                if gather:
+        set_in = get_out = None
+        if n_in:
+            def set_in(t: float | None) -> int:
+                if in_np is not None:
                     take(buf, src, out=in_np)
                 st = setr(comp, in_vr, n_in, in_c)
-                if st > 1:
-                    return fail("fmi2SetReal", st, None)
-                return 0
-
+                return fail("fmi2SetReal", st, t) if st > 1 else 0
         if n_out:
-            def read_outputs() -> int:
+            out_c = (ctypes.c_double * n_out).from_buffer(buf[out_start:out_start + n_out])
+
+            def get_out(t: float | None) -> int:
                 st = getr(comp, out_vr, n_out, out_c)
-                if st > 1:
-                    return fail("fmi2GetReal", st, None)
-                return 0
+                return fail("fmi2GetReal", st, t) if st > 1 else 0
 
-            def step(t: float, h: float) -> int:
-                mark_box[0] = len(log_entries)
-                st = dostep(comp, t, h, 1)
-                if st > 1:
-                    return fail("doStep", st, t)
-                st = getr(comp, out_vr, n_out, out_c)
-                if st > 1:
-                    return fail("fmi2GetReal", st, t + h)
-                return 0
-        else:
-            def read_outputs() -> int:
-                return 0
+        def do_step(t: float, h: float) -> int:
+            st = dostep(comp, t, h, 1)
+            return fail("doStep", st, t) if st > 1 else 0
 
-            def step(t: float, h: float) -> int:
-                mark_box[0] = len(log_entries)
-                st = dostep(comp, t, h, 1)
-                if st > 1:
-                    return fail("doStep", st, t)
-                return 0
+        self._keep = (in_vr, out_vr, src, in_np, buf)
+        self.has_inputs = n_in > 0
+        self._compose(set_in, do_step, get_out)
+        if n_in and n_out:
+            # the Gauss-Seidel step of a unit with inputs and outputs, in one function: the
+            # 100 Hz path's most frequent call (the same calls as the composition above)
+            unit, entries = self, self.log.entries
 
-        if n_in == 0:
-            set_and_step = step
-        elif n_out:
             def set_and_step(t: float, h: float) -> int:
-                mark_box[0] = len(log_entries)
-                if gather:
+                unit._mark = len(entries)
+                if in_np is not None:
                     take(buf, src, out=in_np)
                 st = setr(comp, in_vr, n_in, in_c)
                 if st > 1:
@@ -447,29 +479,15 @@ class FmuUnit:
                 if st > 1:
                     return fail("doStep", st, t)
                 st = getr(comp, out_vr, n_out, out_c)
-                if st > 1:
-                    return fail("fmi2GetReal", st, t + h)
-                return 0
-        else:
-            def set_and_step(t: float, h: float) -> int:
-                st = set_inputs()
-                if st > 1:
-                    return st
-                return step(t, h)
-
-        self._keep = (in_vr, out_vr, src, in_np, buf)
-        self.has_inputs = n_in > 0
-        self.set_inputs = set_inputs
-        self.step = step
-        self.set_and_step = set_and_step
-        self.read_outputs = read_outputs
+                return fail("fmi2GetReal", st, t + h) if st > 1 else 0
+            self.set_and_step = set_and_step
 
     # -- teardown ---------------------------------------------------------------
 
     def terminate(self) -> None:
         if self.initialized and not (self.fatal or self.errored):
             try:
-                self._terminate(self._comp)
+                self._fn["fmi2Terminate"](self._comp)
             except Exception:
                 pass
 
@@ -490,22 +508,14 @@ class FmuUnit:
 # --------------------------------------------------------------------------- in-process unit
 
 
-class InProcessUnit:
+class InProcessUnit(_UnitBase):
     """A pythonfmu Fmi2Slave subclass driven directly in Python."""
 
     kind = "in-process"
 
     def __init__(self, name: str, cls: type, info: ModelInfo):
-        self.name = name
+        super().__init__(name, info, f"class:{cls.__module__}.{cls.__qualname__}")
         self.cls = cls
-        self.info = info
-        self.log = _Log()
-        self.fatal = False
-        self.errored = False
-        self.instantiated = False
-        self.initialized = False
-        self.failure: UnitError | None = None
-        self.library = f"class:{cls.__module__}.{cls.__qualname__}"
         self.slave = None
 
     def _drain(self) -> None:
@@ -538,6 +548,19 @@ class InProcessUnit:
         self.instantiated = True
         self._drain()
         self._logged_error("fmi2Instantiate", 0)
+
+    def reset(self) -> None:
+        """What pythonfmu's fmi2Reset does: a new slave object of the class."""
+        mark = self.log.mark()
+        try:
+            self.slave = self.cls(instance_name=self.name, resources=class_resources(self.cls),
+                                  visible=False)
+        except Exception as e:
+            raise self._exception("fmi2Reset", e) from None
+        self._drain()
+        self._logged_error("fmi2Reset", mark)
+        self.initialized = False
+        self.failure = None
 
     def _logged_error(self, call: str, mark: int, t: float | None = None) -> None:
         worst = self.log.worst_since(mark)
@@ -587,92 +610,56 @@ class InProcessUnit:
     def bind(self, buf: np.ndarray, in_vars: Sequence[Variable], in_src: Sequence[int],
              out_vars: Sequence[Variable], out_start: int) -> None:
         slave = self.slave
-        set_real, get_real, do_step = slave.set_real, slave.get_real, slave.do_step
+        set_real, get_real, do_step_ = slave.set_real, slave.get_real, slave.do_step
         q = slave.log_queue
+        in_vars, src, contiguous = self._layout(buf, in_vars, in_src)
         n_in, n_out = len(in_vars), len(out_vars)
-        order = sorted(range(n_in), key=lambda i: in_src[i])
-        in_vr = [in_vars[i].vr for i in order]
-        src = np.array([in_src[i] for i in order], dtype=np.intp)
+        in_vr = [v.vr for v in in_vars]
         out_vr = [v.vr for v in out_vars]
         o0, o1 = out_start, out_start + n_out
-        contiguous = n_in > 0 and bool(np.all(np.diff(src) == 1))
         s0, s1 = (int(src[0]), int(src[0]) + n_in) if contiguous else (0, 0)
+        gather = (lambda: buf[s0:s1].tolist()) if contiguous else (lambda: buf[src].tolist())
         unit = self
 
         def fail_exc(call: str, e: BaseException, t: float | None) -> int:
             unit.failure = unit._exception(call, e, t)
             return FATAL
 
-        gather = (lambda: buf[s0:s1].tolist()) if contiguous else (lambda: buf[src].tolist())
-
-        def set_inputs() -> int:
-            if n_in:
-                try:
-                    set_real(in_vr, gather())
-                except Exception as e:
-                    return fail_exc("fmi2SetReal", e, None)
-                if q:
-                    unit._drain()
-            return 0
-
-        def read_outputs() -> int:
-            if n_out:
-                try:
-                    buf[o0:o1] = get_real(out_vr)
-                except Exception as e:
-                    return fail_exc("fmi2GetReal", e, None)
-                if q:
-                    unit._drain()
-            return 0
-
-        def step(t: float, h: float) -> int:
-            mark = len(unit.log.entries)
-            try:
-                ok = do_step(t, h)
-                if not ok:
-                    unit._drain()
-                    unit.failure = UnitError(unit.name, "doStep", DISCARD,
-                                             unit.log.explain(mark, DISCARD), t)
-                    return DISCARD
-                if n_out:
-                    buf[o0:o1] = get_real(out_vr)
-            except Exception as e:
-                return fail_exc("doStep", e, t)
-            if q:
-                unit._drain()
-            return 0
-
-        if n_in and n_out:
-            def set_and_step(t: float, h: float) -> int:
-                mark = len(unit.log.entries)
+        set_in = get_out = None
+        if n_in:
+            def set_in(t: float | None) -> int:
                 try:
                     set_real(in_vr, gather())
                 except Exception as e:
                     return fail_exc("fmi2SetReal", e, t)
-                try:
-                    if not do_step(t, h):
-                        unit._drain()
-                        unit.failure = UnitError(unit.name, "doStep", DISCARD,
-                                                 unit.log.explain(mark, DISCARD), t)
-                        return DISCARD
-                    buf[o0:o1] = get_real(out_vr)
-                except Exception as e:
-                    return fail_exc("doStep", e, t)
                 if q:
                     unit._drain()
                 return 0
-        else:
-            def set_and_step(t: float, h: float) -> int:
-                st = set_inputs()
-                if st > 1:
-                    return st
-                return step(t, h)
+        if n_out:
+            def get_out(t: float | None) -> int:
+                try:
+                    buf[o0:o1] = get_real(out_vr)
+                except Exception as e:
+                    return fail_exc("fmi2GetReal", e, t)
+                if q:
+                    unit._drain()
+                return 0
+
+        def do_step(t: float, h: float) -> int:
+            try:
+                ok = do_step_(t, h)
+            except Exception as e:
+                return fail_exc("doStep", e, t)
+            if not ok:
+                unit._drain()
+                unit.failure = UnitError(unit.name, "doStep", DISCARD, unit.log.explain(unit._mark, DISCARD), t)
+                return DISCARD
+            if q:
+                unit._drain()
+            return 0
 
         self.has_inputs = n_in > 0
-        self.set_inputs = set_inputs
-        self.step = step
-        self.set_and_step = set_and_step
-        self.read_outputs = read_outputs
+        self._compose(set_in, do_step, get_out)
 
     def terminate(self) -> None:
         if self.initialized and not (self.fatal or self.errored) and self.slave is not None:

@@ -8,7 +8,7 @@ import os
 
 import pytest
 
-from quadfmu.orchestrator import masters
+from quadfmu.interop import masters
 
 OPT_OUT = "QUADFMU_ALLOW_MISSING_ENGINES"
 INSTALL = {"libcosim": "pip install '.[test]'",

@@ -52,7 +52,7 @@ def _quadfmu_command(given: str | None) -> list[str]:
     exe = Path(sys.executable).with_name("quadfmu")
     if exe.is_file():
         return [str(exe)]
-    return [sys.executable, "-c", "import sys; from quadfmu.orchestrator.cli import main; sys.exit(main())"]
+    return [sys.executable, "-c", "import sys; from quadfmu.cli import main; sys.exit(main())"]
 
 
 def soak_runs(n: int, scenario: Path, jobs: int, quadfmu: list[str]) -> dict:
@@ -93,7 +93,7 @@ def soak_runs(n: int, scenario: Path, jobs: int, quadfmu: list[str]) -> dict:
 def soak_fuzz(total: int, jobs: int) -> dict:
     """``total`` fuzzed call sequences over the built FMUs, per FMU ceil(total / #FMUs)."""
     from quadfmu.fmus import build
-    from quadfmu.orchestrator import check
+    from quadfmu.interop import compliance as check
 
     fmus = build.ensure_built()
     per = math.ceil(total / len(fmus))

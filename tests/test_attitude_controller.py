@@ -345,7 +345,7 @@ def _rigid_body_and_q_d(q, w, q_d, w_d, w_d_dot, tau, J, s):
 
 def _e_w(q, w, q_d, w_d):
     """(58): e_w = w - R~ w_d with R~ = R^T R_d (27)."""
-    from quadfmu.results.lyapunov import rotation as R
+    from quadfmu.report.lyapunov import rotation as R
     return np.asarray(w) - R(q / np.linalg.norm(q)).T @ R(q_d / np.linalg.norm(q_d)) @ np.asarray(w_d)
 
 

@@ -22,7 +22,9 @@ import numpy as np
 import pytest
 
 from quadfmu.fmus import build, loader
-from quadfmu.orchestrator import cli, hostenv, run_scenario
+from quadfmu import cli
+from quadfmu.interop import hostenv
+from quadfmu.orchestrator import run_scenario
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -265,9 +267,7 @@ def test_without_the_loader_a_clean_host_cannot_load_them_and_host_env_preload_f
 
 
 def test_host_env_cli(capsys):
-    commands = dict(cli.COMMANDS)
-    hostenv.register(commands)
-    parser = cli.build_parser(commands)
+    parser = cli.build_parser()
     args = parser.parse_args(["host-env", "--format", "json"])
     assert args._handler(args) == 0
     data = json.loads(capsys.readouterr().out)

@@ -9,8 +9,7 @@ import pytest
 
 from quadfmu.controllers.gains import position_gains
 from quadfmu.fmus.build import slave_classes
-from quadfmu.orchestrator.master import run_scenario
-from quadfmu.orchestrator.scenario import load_scenario
+from quadfmu.orchestrator import load_scenario, run_scenario
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 NAMES = ("step-2-2-2", "step-5-0-0", "step-0-5-5", "bias-diagonal", "bias-xz")

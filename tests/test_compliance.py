@@ -15,7 +15,8 @@ from pathlib import Path
 import pytest
 
 from quadfmu.fmus import build, loader
-from quadfmu.orchestrator import check, cli
+from quadfmu import cli
+from quadfmu.interop import compliance as check
 
 ROOT = Path(__file__).resolve().parents[1]
 LEMNISCATE = ROOT / "scenarios" / "lemniscate.toml"
@@ -33,7 +34,8 @@ def built():
 @pytest.fixture(scope="session")
 def results(built):
     fmus = {name: path for name, path in built.items()}
-    stimuli = check.stimuli_for_scenario({k: Path(v) for k, v in fmus.items()}, str(LEMNISCATE), None, STEPS)
+    stimuli = check.stimuli_for_scenario({k: Path(v) for k, v in fmus.items()}, LEMNISCATE, None, STEPS,
+                                         lambda: fmus)
     res = check.run_checks(fmus, check.CHECKS, stimuli, n_steps=STEPS)
     return {(r.fmu, r.check): r for r in res}
 
@@ -330,10 +332,7 @@ def test_a_crash_at_exit_after_a_passing_check_is_a_failure(tmp_path, monkeypatc
 
 
 def _cli(argv, capsys):
-    commands = dict(cli.COMMANDS)
-    check.register(commands)
-    parser = cli.build_parser(commands)
-    args = parser.parse_args(argv)
+    args = cli.build_parser().parse_args(argv)
     code = int(args._handler(args))
     return code, capsys.readouterr().out
 

@@ -227,8 +227,7 @@ def test_exact_gains_fly_the_lemniscate_at_200hz_and_diverge_at_100hz():
     from pathlib import Path
 
     from quadfmu.fmus.build import slave_classes
-    from quadfmu.orchestrator.master import run_scenario
-    from quadfmu.orchestrator.scenario import load_scenario
+    from quadfmu.orchestrator import load_scenario, run_scenario
 
     path = Path(__file__).resolve().parent.parent / "scenarios" / "lemniscate-exact-200hz.toml"
     sc = load_scenario(path)

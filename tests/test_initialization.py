@@ -21,8 +21,7 @@ from fmpy.fmi2 import FMU2Slave
 from quadfmu.controllers.attitude import BacksteppingAttitudeController
 from quadfmu.controllers.position import MODE_ACTIVE, SaturatedPositionController
 from quadfmu.fmus import build
-from quadfmu.orchestrator import load_scenario
-from quadfmu.orchestrator.master import run_scenario
+from quadfmu.orchestrator import load_scenario, run_scenario
 from quadfmu.plant.dynamics import QuadrotorPlant
 from quadfmu.plant.kinematics import q_axis_angle, qnormalize
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from quadfmu.fmus import build, interface
-from quadfmu.orchestrator.master import run_scenario
+from quadfmu.orchestrator import run_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 LEMNISCATE = ROOT / "scenarios" / "lemniscate.toml"
@@ -109,7 +109,7 @@ def test_every_variable_documents_its_unit():
 
 
 def _cli(*args, cwd=ROOT):
-    return subprocess.run([sys.executable, "-m", "quadfmu.orchestrator.cli", *args], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "quadfmu", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=300)
 
 

@@ -1,7 +1,7 @@
 """Theorem 4 along closed loops stepped finely in-process: V3 (71), with V_s1 (A8), never
 increases, and its derivative is (74).
 
-V3 and (74) are evaluated from their definitions (quadfmu.results.lyapunov, numpy and scipy,
+V3 and (74) are evaluated from their definitions (quadfmu.report.lyapunov, numpy and scipy,
 from the paper and ERRATA.md), with the controllers supplying only their states and the
 signals they exchange. Two derivatives are compared with (74):
 
@@ -26,7 +26,7 @@ from quadfmu.controllers.attitude import BacksteppingAttitudeController
 from quadfmu.controllers.position import SaturatedPositionController
 from quadfmu.plant.dynamics import QuadrotorPlant
 from quadfmu.plant.kinematics import matTvec, q_axis_angle, qmul, rotation
-from quadfmu.results import lyapunov as L
+from quadfmu.report import lyapunov as L
 
 AXIS_A = (0.6, 0.8, 0.0)
 AXIS_B = (0.0, 0.0, 1.0)

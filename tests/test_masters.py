@@ -16,7 +16,7 @@ import pytest
 
 from quadfmu.fmus import build
 from quadfmu.orchestrator import load_scenario, run_scenario
-from quadfmu.orchestrator import masters
+from quadfmu.interop import masters
 
 import engines
 

@@ -12,7 +12,7 @@ sys.path.insert(0, str(Path(__file__).parent / "orchestrator_fixtures"))
 from orch_fx_support import fixture_classes, fixture_fmus  # noqa: E402
 
 from quadfmu.orchestrator import ScenarioError, parse_scenario, run_scenario  # noqa: E402
-from quadfmu.orchestrator.master import prepare_system  # noqa: E402
+from quadfmu.orchestrator import prepare_system  # noqa: E402
 
 H = 0.01
 

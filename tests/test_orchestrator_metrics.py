@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from quadfmu.orchestrator.metrics import (compute_metric, evaluate_criteria, json_number,
                                           wrap_angle)
-from quadfmu.orchestrator.scenario import CriterionSpec, MetricSpec
+from quadfmu.orchestrator.schema import CriterionSpec, MetricSpec
 
 H = 0.001
 T = np.arange(0, 10001) * H          # 0 .. 10 s

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import subprocess
 import sys
 import textwrap
@@ -15,7 +16,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent / "orchestrator_fixtures"))
 from orch_fx_support import fixture_classes, fixture_fmus  # noqa: E402
 
-from quadfmu.orchestrator import cli, load_scenario, run_scenario  # noqa: E402
+from quadfmu import cli  # noqa: E402
+from quadfmu.orchestrator import load_scenario, run_scenario  # noqa: E402
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -152,7 +154,7 @@ def test_failed_criterion_and_summary(tmp_path, fmus, capsys):
     path = write(tmp_path, limit=0.5)
     r = run_scenario(path, resolver=fmus)
     assert r.status == "completed" and not r.passed
-    from quadfmu.orchestrator.report import format_summary
+    from quadfmu.orchestrator.outputs import format_summary
     text = format_summary(load_scenario(path), r)
     line = next(l for l in text.splitlines() if "x_small" in l)
     assert "<=" in line and line.rstrip().endswith("FAIL")
@@ -174,7 +176,7 @@ def test_variants_are_compared(tmp_path, fmus):
     for v in ("strong", "weak"):
         assert (out / v / "timeseries.csv").is_file()
     assert (out / "signals.png").read_bytes()[:8] == PNG
-    from quadfmu.orchestrator.report import format_summary
+    from quadfmu.orchestrator.outputs import format_summary
     text = format_summary(load_scenario(path), res)
     assert "final_x" in text and "strong integrates more" in text
 
@@ -190,7 +192,7 @@ def test_variant_criteria_subset(tmp_path, fmus):
 
 
 def run_cli(*args, cwd):
-    return subprocess.run([sys.executable, "-m", "quadfmu.orchestrator.cli", *args], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "quadfmu", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=120)
 
 
@@ -283,10 +285,14 @@ def test_cli_resolves_model_names_through_the_builder(tmp_path, fmus, monkeypatc
     assert "OrchFxGain" in capsys.readouterr().out
 
 
-def test_cli_commands_can_be_extended(monkeypatch, capsys):
-    seen = []
-    commands = dict(cli.COMMANDS)
-    monkeypatch.setattr(cli, "COMMANDS", commands)
-    cli.register_command("hello", "say hello", lambda p: p.add_argument("--who", default="x"),
-                         lambda a: seen.append(a.who) or 0)
-    assert cli.main(["hello", "--who", "y"]) == 0 and seen == ["y"]
+def test_the_command_line_lists_every_command_the_readme_documents():
+    """The commands are listed explicitly in quadfmu.cli (a broken command module is an
+    import error, never a missing command), and they are the ones README.md's table names;
+    each parses its options."""
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    documented = set(re.findall(r"^\| `quadfmu ([a-z-]+)", readme, flags=re.M))
+    assert documented == set(cli.COMMANDS)
+    for name in cli.COMMANDS:
+        with pytest.raises(SystemExit) as e:
+            cli.main([name, "--help"])
+        assert e.value.code == 0

@@ -153,7 +153,7 @@ def test_missing_scenario_file(tmp_path):
 
 def run_cli(*args, cwd):
     env = dict(os.environ)
-    return subprocess.run([sys.executable, "-m", "quadfmu.orchestrator.cli", *args], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "quadfmu", *args], cwd=cwd,
                           capture_output=True, text=True, env=env, timeout=120)
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from quadfmu.orchestrator import ScenarioError, parse_scenario
-from quadfmu.orchestrator.report import unwrap_on_branch
+from quadfmu.orchestrator.outputs import unwrap_on_branch
 
 
 def wrap(x):

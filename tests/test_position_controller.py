@@ -14,7 +14,7 @@ from quadfmu.controllers.position import SaturatedPositionController, thrust_and
 from quadfmu.controllers.reference import ReferenceGenerator
 from quadfmu.plant.kinematics import matTvec, norm, q_yaw, qconj, qmul, rotation
 from quadfmu.plant.validation import ParameterError
-from quadfmu.results import lyapunov as L
+from quadfmu.report import lyapunov as L
 
 from closed_loop import fly
 
@@ -358,7 +358,7 @@ def _random_state(rng, scale):
 
 
 def _vs1(ctrl, e_p, x_v, eta, k_min):
-    """V_s1 of (A8), from quadfmu.results.lyapunov's (44) and radial integral."""
+    """V_s1 of (A8), from quadfmu.report.lyapunov's (44) and radial integral."""
     G = ctrl.gains
     u1 = G.k_p * np.asarray(e_p) + G.k_v * np.asarray(x_v)
     s1 = L.sat(u1, ctrl.eps1 * k_min, ctrl.p)

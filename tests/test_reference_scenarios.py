@@ -10,10 +10,9 @@ import numpy as np
 import pytest
 
 from quadfmu.fmus.build import slave_classes
-from quadfmu.orchestrator import cli
-from quadfmu.orchestrator.master import run_scenario
-from quadfmu.orchestrator.report import format_summary
-from quadfmu.orchestrator.scenario import load_scenario
+from quadfmu import cli
+from quadfmu.orchestrator import load_scenario, run_scenario
+from quadfmu.orchestrator.outputs import format_summary
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 NAMES = ("circle", "helix", "yaw-step", "yaw-ramp", "waypoints", "table", "circle-infeasible")
@@ -31,7 +30,7 @@ def _result(name):
 
 
 def _runs(res):
-    return res.variants if hasattr(res, "variants") else {None: res}
+    return res.runs
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from quadfmu.fmus.build import slave_classes
-from quadfmu.orchestrator import ScenarioError, cli, load_scenario, parse_scenario, run_scenario
-from quadfmu.orchestrator.master import prepare_system
+from quadfmu import cli
+from quadfmu.orchestrator import ScenarioError, load_scenario, parse_scenario, prepare_system, run_scenario
 from quadfmu.orchestrator.metrics import compute_metric
-from quadfmu.orchestrator.report import format_summary
-from quadfmu.orchestrator.scenario import MetricSpec
+from quadfmu.orchestrator.outputs import format_summary
+from quadfmu.orchestrator.schema import MetricSpec
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 H = 0.001
@@ -98,7 +98,7 @@ def test_agree_takes_the_start_value_of_a_parameter_the_scenario_does_not_set():
 
 
 def test_agree_tolerance():
-    from quadfmu.orchestrator.scenario import AgreeSpec
+    from quadfmu.orchestrator.schema import AgreeSpec
     sc = _lemniscate_with(plant={"m": 0.55 * (1 + 1e-7)},
                           agree=[AgreeSpec(0, ["plant.m", "position.m"], "", 1e-6)])
     assert prepare_system(sc, slave_classes(), True)[1].notes == []
@@ -163,7 +163,7 @@ def test_a_file_value_given_to_a_non_string_variable_names_the_files_key(tmp_pat
 
 # ----------------------------------------------------------------- FMU warnings
 def test_the_summary_lists_each_fmu_warning_once():
-    from quadfmu.orchestrator.units import LogEntry
+    from quadfmu.orchestrator.results import LogEntry
 
     class R:
         status, steps, sim_s, algorithm, wall_s, message, criteria, metrics, passed = (

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from quadfmu.fmus import build
-from quadfmu.orchestrator import cli, load_scenario, masters, run_scenario, ssp
-from quadfmu.orchestrator.master import prepare_system
+from quadfmu import cli
+from quadfmu.interop import masters, ssp
+from quadfmu.orchestrator import load_scenario, prepare_system, run_scenario
 
 import engines
 
@@ -27,9 +28,7 @@ def fmus():
 
 def _export(tmp_path_factory, *options):
     out = tmp_path_factory.mktemp("ssp") / "lemniscate.ssp"
-    commands = dict(cli.COMMANDS)
-    ssp.register(commands)
-    args = cli.build_parser(commands).parse_args(["export-ssp", str(LEMNISCATE), "--out", str(out), *options])
+    args = cli.build_parser().parse_args(["export-ssp", str(LEMNISCATE), "--out", str(out), *options])
     assert args._handler(args) == 0
     return out
 

@@ -71,8 +71,7 @@ def write_plan(scenario, resolver, algorithm: str, plan_file: Path, unzip_root: 
     every Real output recorded; they feed nothing back."""
     import dataclasses
 
-    from quadfmu.orchestrator.master import prepare_system
-    from quadfmu.orchestrator.scenario import load_scenario
+    from quadfmu.orchestrator import load_scenario, prepare_system
 
     sc = load_scenario(scenario)
     if n_steps is not None:

@@ -21,8 +21,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .metrics import ComparisonResult, CriterionResult, MetricValue, json_number
-from .scenario import PlotSpec, Scenario
+from .results import CriterionResult, RunResult, VariantsResult, json_number
+from .schema import PlotSpec, Scenario
 
 __all__ = ["write_outputs", "write_timeseries", "run_dict", "metrics_document",
            "format_summary", "plot_single", "plot_variants"]
@@ -30,7 +30,7 @@ __all__ = ["write_outputs", "write_timeseries", "run_dict", "metrics_document",
 MAX_MESSAGES_IN_JSON = 20
 
 
-def write_timeseries(path: Path, result: Any) -> None:
+def write_timeseries(path: Path, result: RunResult) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     data = np.column_stack([result.time, result.values]) if len(result.time) else \
         np.empty((0, 1 + len(result.names)))
@@ -38,7 +38,7 @@ def write_timeseries(path: Path, result: Any) -> None:
     np.savetxt(path, data, fmt="%.17g", delimiter=",", header=header, comments="")
 
 
-def _messages(result: Any) -> dict[str, list[dict[str, Any]]]:
+def _messages(result: RunResult) -> dict[str, list[dict[str, Any]]]:
     out = {}
     for fmu, entries in result.logs.items():
         severe = [e for e in entries if e.status >= 1]
@@ -47,7 +47,7 @@ def _messages(result: Any) -> dict[str, list[dict[str, Any]]]:
     return out
 
 
-def run_dict(scenario: Scenario, result: Any) -> dict[str, Any]:
+def run_dict(scenario: Scenario, result: RunResult) -> dict[str, Any]:
     """The metrics.json content of one run."""
     d: dict[str, Any] = {
         "scenario": scenario.name,
@@ -89,8 +89,8 @@ def run_dict(scenario: Scenario, result: Any) -> dict[str, Any]:
     return d
 
 
-def metrics_document(scenario: Scenario, out: Any) -> dict[str, Any]:
-    if hasattr(out, "variants"):
+def metrics_document(scenario: Scenario, out: RunResult | VariantsResult) -> dict[str, Any]:
+    if isinstance(out, VariantsResult):
         return {
             "scenario": scenario.name,
             "description": scenario.description,
@@ -104,11 +104,11 @@ def metrics_document(scenario: Scenario, out: Any) -> dict[str, Any]:
     return run_dict(scenario, out)
 
 
-def write_outputs(scenario: Scenario, out: Any, out_dir: Path, plots: bool = True) -> list[Path]:
+def write_outputs(scenario: Scenario, out: RunResult | VariantsResult, out_dir: Path, plots: bool = True) -> list[Path]:
     """Write CSV, JSON and plots; returns the files written."""
     out_dir.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
-    if hasattr(out, "variants"):
+    if isinstance(out, VariantsResult):
         for name, r in out.variants.items():
             p = out_dir / name / "timeseries.csv"
             write_timeseries(p, r)
@@ -124,7 +124,7 @@ def write_outputs(scenario: Scenario, out: Any, out_dir: Path, plots: bool = Tru
         for spec in scenario.plots:
             target = out_dir / spec.file
             target.parent.mkdir(parents=True, exist_ok=True)
-            if hasattr(out, "variants"):
+            if isinstance(out, VariantsResult):
                 labels = {n: scenario.variants[n].label for n in out.variants}
                 plot_variants(spec, out.variants, labels, target)
             else:
@@ -163,7 +163,7 @@ def _criteria_table(criteria: Sequence[CriterionResult], indent: str = "") -> li
 MAX_WARNINGS_IN_SUMMARY = 5
 
 
-def _warnings(result: Any) -> list[str]:
+def _warnings(result: RunResult) -> list[str]:
     """The fmi2Warning messages the FMUs logged, each once, at most a few per FMU."""
     out = []
     for fmu, entries in result.logs.items():
@@ -179,16 +179,16 @@ def _warnings(result: Any) -> list[str]:
     return out
 
 
-def _notes_and_warnings(result: Any) -> list[str]:
+def _notes_and_warnings(result: RunResult) -> list[str]:
     return [f"note: {n}" for n in getattr(result, "notes", [])] + _warnings(result)
 
 
-def format_summary(scenario: Scenario, out: Any) -> str:
+def format_summary(scenario: Scenario, out: RunResult | VariantsResult) -> str:
     """A short human-readable summary of a run or a variant comparison: the criteria,
     the notes of the scenario's [[agree]] entries whose values differ, and the warnings
     the FMUs logged."""
     lines: list[str] = []
-    if not hasattr(out, "variants"):
+    if not isinstance(out, VariantsResult):
         head = f"{scenario.name}: {out.status}, {out.steps} steps to t = {_fmt(out.sim_s)} s " \
                f"({out.algorithm}, {out.wall_s:.3f} s stepping)"
         lines.append(head)
@@ -252,7 +252,7 @@ def _figure(figsize=(8.0, 4.5)):
     return fig
 
 
-def _series(result: Any, name_or_value: str | float) -> np.ndarray:
+def _series(result: RunResult, name_or_value: str | float) -> np.ndarray:
     if isinstance(name_or_value, str):
         return result.signal(name_or_value)
     return np.full(len(result.time), float(name_or_value))
@@ -276,7 +276,7 @@ def unwrap_on_branch(y: np.ndarray, ref: np.ndarray | None = None) -> np.ndarray
     return y
 
 
-def _curve(result: Any, spec: PlotSpec, i: int) -> np.ndarray:
+def _curve(result: RunResult, spec: PlotSpec, i: int) -> np.ndarray:
     y = result.signal(spec.signals[i])
     if spec.minus is not None:
         y = y - _series(result, spec.minus[i])
@@ -295,7 +295,7 @@ def _label(spec: PlotSpec, i: int) -> str:
     return s
 
 
-def _hlines(ax, result: Any, spec: PlotSpec) -> None:
+def _hlines(ax, result: RunResult, spec: PlotSpec) -> None:
     for j, hl in enumerate(spec.hline or []):
         if isinstance(hl, str):
             ax.plot(result.time, result.signal(hl), color="0.3", lw=1.0, ls=":",
@@ -344,7 +344,7 @@ def _finish_path(fig, ax, spec: PlotSpec, curves: list[np.ndarray]) -> None:
         ax.legend(fontsize="small", loc="best")
 
 
-def plot_single(spec: PlotSpec, result: Any, path: Path) -> None:
+def plot_single(spec: PlotSpec, result: RunResult, path: Path) -> None:
     """One run: all signals of the entry on one axes (dashed: overlay references)."""
     fig = _figure((7.0, 6.0) if spec.kind != "time" else (8.0, 4.5))
     if spec.kind in ("xy", "xyz"):
@@ -370,7 +370,7 @@ def plot_single(spec: PlotSpec, result: Any, path: Path) -> None:
     fig.savefig(path)
 
 
-def plot_variants(spec: PlotSpec, runs: dict[str, Any], labels: dict[str, str], path: Path) -> None:
+def plot_variants(spec: PlotSpec, runs: dict[str, RunResult], labels: dict[str, str], path: Path) -> None:
     """Variants overlaid, one colour per variant; one panel per signal for time plots."""
     colors = [f"C{i}" for i in range(10)]
     names = list(runs)

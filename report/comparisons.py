@@ -28,11 +28,12 @@ import json
 import math
 import os
 import shutil
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from quadfmu.orchestrator import VariantsResult
 
 REPORT_SCENARIOS = ("step-2-2-2", "step-5-0-0", "step-0-5-5", "bias-diagonal", "bias-xz", "lemniscate")
 
@@ -133,7 +134,7 @@ def _error_norm_figure(scenario, result, path: Path) -> bool:
     metric with reduce = "norm" (the 5 cm threshold dotted)."""
     spec = next((m for m in scenario.metrics.values() if m.kind == "settle_time" and m.reduce == "norm"
                  and m.minus is not None), None)
-    if spec is None or not hasattr(result, "variants"):
+    if spec is None or not isinstance(result, VariantsResult):
         return False
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -168,20 +169,9 @@ def _error_norm_figure(scenario, result, path: Path) -> bool:
 
 # --------------------------------------------------------------------------- running
 
-def _resolver(args):
-    from quadfmu.orchestrator import cli
-    if args.in_process:
-        if args.fmu_dir is not None:
-            raise cli.UsageError("--in-process and --fmu-dir exclude each other")
-        return cli.LazyModels(lambda: cli._build_module().slave_classes())
-    if args.fmu_dir is not None:
-        return cli.fmu_dir_models(args.fmu_dir)
-    return cli.LazyModels(lambda: cli._build_module().ensure_built())
-
-
 def _longer_run(scenario, variant, resolver, args, out_dir: Path) -> dict:
     """Rerun one variant over twice the horizon; its metrics.json content."""
-    from quadfmu.orchestrator.master import run_scenario
+    from quadfmu.orchestrator import run_scenario
     longer = dataclasses.replace(scenario, stop_time=scenario.start_time + 2.0 * (scenario.stop_time
                                                                                   - scenario.start_time))
     run_scenario(longer, resolver=resolver, out_dir=out_dir, algorithm=args.algorithm,
@@ -190,28 +180,27 @@ def _longer_run(scenario, variant, resolver, args, out_dir: Path) -> dict:
     return {"stop_time": longer.stop_time, **doc["variants"][variant]}
 
 
-def generate(args) -> int:
-    from quadfmu.orchestrator import report
-    from quadfmu.orchestrator.cli import resolve_scenario_path
-    from quadfmu.orchestrator.master import run_scenario
-    from quadfmu.orchestrator.scenario import load_scenario
+def generate(args, resolver, scenarios_dir) -> int:
+    """``quadfmu report``: fly the comparison scenarios (from ``scenarios_dir``, with the
+    models ``resolver`` gives) and write the results document and its figures."""
+    from quadfmu.orchestrator import load_scenario, outputs, run_scenario
+    from quadfmu.orchestrator.command import resolve_scenario_path
 
     out_md = Path(args.out)
     fig_dir = Path(args.fig_dir)
     runs_dir = Path(args.runs_dir)
-    resolver = _resolver(args)
     sections, summary, disagreements = [], [], []
     all_passed = True
     scenarios = []
     for name in REPORT_SCENARIOS:
-        scenarios.append(load_scenario(resolve_scenario_path(name)))     # all valid before any run
+        scenarios.append(load_scenario(resolve_scenario_path(name, scenarios_dir)))   # all valid before any run
     for sc in scenarios:
         run_dir = runs_dir / sc.name
         if run_dir.exists():
             shutil.rmtree(run_dir)
         result = run_scenario(sc, resolver=resolver, out_dir=run_dir, algorithm=args.algorithm,
                               in_process=args.in_process)
-        print(report.format_summary(sc, result), flush=True)
+        print(outputs.format_summary(sc, result), flush=True)
         all_passed &= bool(result.passed)
         doc = json.loads((run_dir / "metrics.json").read_text())
         figs = _figures(sc, result, run_dir, fig_dir / sc.name)
@@ -310,7 +299,7 @@ def _section(sc, doc, figs: list[Path], base: Path, result=None) -> tuple[list[s
                     continue
                 rows.append([v, _num(eta), _num(facts["k_eta"] * eta)])
             lines += _table(["variant", "final ‖η‖", "final k_η ‖η‖ [m/s²]"], rows) + [""]
-        if result is not None and hasattr(result, "variants"):
+        if isinstance(result, VariantsResult):
             lines += _bias_rationale(sc, result, facts)
     crit_rows = []
     for v, run in runs.items():
@@ -447,23 +436,11 @@ def _document(args, scenarios, summary, sections, disagreements, base: Path) -> 
 
 # --------------------------------------------------------------------------- command
 
-def _configure(p: argparse.ArgumentParser) -> None:
+def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("docs/results.md"), help="Markdown file (default docs/results.md)")
     p.add_argument("--fig-dir", type=Path, default=Path("docs/figures"),
                    help="folder for the figures (default docs/figures)")
     p.add_argument("--runs-dir", type=Path, default=Path("out/report"),
                    help="folder for the runs' outputs (default out/report)")
-    from quadfmu.orchestrator.cli import add_model_options
+    from quadfmu.orchestrator.command import add_model_options
     add_model_options(p)
-
-
-def register(commands) -> None:
-    from quadfmu.orchestrator.cli import Command
-    commands["report"] = Command("run the comparison scenarios and write the results section (docs/results.md)",
-                                 _configure, generate)
-
-
-if __name__ == "__main__":  # pragma: no cover
-    from quadfmu.orchestrator import cli
-    register(cli.COMMANDS)
-    sys.exit(cli.main(["report", *sys.argv[1:]]))

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree as ET
 
-__all__ = ["export_ssp", "read_experiment", "SspExperiment", "register", "PARAMETER_SET",
+__all__ = ["export_ssp", "read_experiment", "SspExperiment", "configure", "command", "PARAMETER_SET",
            "ANNOTATION_TYPE", "NS"]
 
 NS = {
@@ -210,8 +210,7 @@ def export_ssp(scenario, out, resolver=None, variant: str | None = None,
     connections, for runners that cannot read them (libcosim 0.0.6 and Ecos 0.7.2 refuse
     a connection without a start or end element). ``algorithm`` overrides the scenario's
     (it decides the order of the components and is written in the annotation)."""
-    from .master import prepare_system
-    from .scenario import Scenario, load_scenario
+    from quadfmu.orchestrator import Scenario, load_scenario, prepare_system
 
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     refs, system, plan = prepare_system(sc, resolver, variant=variant, algorithm=algorithm)
@@ -361,7 +360,7 @@ def validate_ssd(path) -> list[str]:
 # --------------------------------------------------------------------------- CLI
 
 
-def _configure(p: argparse.ArgumentParser) -> None:
+def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario file (or the name of a listed scenario)")
     p.add_argument("--out", type=Path, required=True, help="the .ssp archive to write")
     p.add_argument("--variant", default=None, help="export this variant's system")
@@ -372,20 +371,15 @@ def _configure(p: argparse.ArgumentParser) -> None:
                         "refuse connections to the system's own connectors)")
 
 
-def _handler(args: argparse.Namespace) -> int:
-    from .cli import LazyModels, UsageError, fmu_dir_models, resolve_scenario_path
-    from .scenario import load_scenario
+def command(args: argparse.Namespace, fmus, scenarios=None) -> int:
+    """``export-ssp``: ``fmus()`` gives the model name -> .fmu path of the application."""
+    from quadfmu.orchestrator import load_scenario
+    from quadfmu.orchestrator.command import UsageError, model_resolver, resolve_scenario_path
 
-    sc = load_scenario(resolve_scenario_path(args.scenario))
+    sc = load_scenario(resolve_scenario_path(args.scenario, scenarios))
     if args.variant is not None and args.variant not in sc.variants:
         raise UsageError(f"{sc.file}: unknown variant {args.variant!r}")
-    if args.fmu_dir is not None:
-        resolver = fmu_dir_models(args.fmu_dir)
-    else:
-        def built():
-            from quadfmu.fmus import build
-            return build.ensure_built()
-        resolver = LazyModels(built)
+    resolver = model_resolver(args, fmus, dict)
     if args.out.suffix.lower() != ".ssp":
         raise UsageError(f"{args.out}: the archive name must end in .ssp")
     out = export_ssp(sc, args.out, resolver, args.variant, not args.no_system_connectors)
@@ -398,8 +392,3 @@ def _handler(args: argparse.Namespace) -> int:
           f"t = {exp.start_time:g} .. {exp.stop_time:g} s, step {exp.step_size:g} s")
     return 0
 
-
-def register(commands) -> None:
-    from .cli import Command
-    commands["export-ssp"] = Command("write a scenario's system as an SSP 1.0 archive",
-                                     _configure, _handler)

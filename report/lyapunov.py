@@ -4,7 +4,7 @@ Everything here is written from the paper (equation numbers in the comments) and
 ERRATA.md, with numpy and scipy, independently of the controllers' own code: the
 controllers provide only their parameters, their states (eta, q_i, the sign sigma)
 and the signals they exchange (K_Delta, e_q, e_w, k_min). It serves the Lyapunov
-test (tests/test_lyapunov.py) and the fidelity tables (quadfmu.results.fidelity).
+test (tests/test_lyapunov.py) and the fidelity tables (quadfmu.report.fidelity).
 
 With x_p = e_p, x_v = R e_v (A5), u1 = k_p x_p + k_v x_v, u2 = k_eta eta_s,
 s1 = s(u1, eps1 k_min) (44) and x_s = [s1; x_v]:

@@ -1,6 +1,6 @@
-"""``python -m quadfmu.results.fidelity``: the implemented law against the paper's analysis.
+"""``python -m quadfmu.report.fidelity``: the implemented law against the paper's analysis.
 
-    python -m quadfmu.results.fidelity [--scenario scenarios/lemniscate.toml] [--out FILE]
+    python -m quadfmu.report.fidelity [--scenario scenarios/lemniscate.toml] [--out FILE]
 
 Prints two Markdown tables (and writes them to FILE with ``--out``):
 
@@ -8,7 +8,7 @@ Prints two Markdown tables (and writes them to FILE with ``--out``):
    printed; "full", the gradient of V_s1 (A8); "off", 0). Per form: the lemniscate's tracking
    metrics (the scenario flown in-process, bit-identical to the FMU run), the largest
    |V3_dot - (74)| that the form leaves on the lemniscate, -k1 (G - K_Delta)^T R Delta from the
-   recorded signals (quadfmu.results.lyapunov), and along the saturated entry of the Lyapunov
+   recorded signals (quadfmu.report.lyapunov), and along the saturated entry of the Lyapunov
    test (tests/test_lyapunov.py: level hover 1.45 m from the reference, commands every 1 ms,
    the angular-acceleration loop of w_d_dot solved exactly) the largest |V3_dot - (74)|, V3_dot
    by central differences along the closed-loop vector field.
@@ -125,7 +125,7 @@ def _axes(v):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m quadfmu.results.fidelity", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m quadfmu.report.fidelity", description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", type=Path, default=LEMNISCATE)
     ap.add_argument("--out", type=Path)
     args = ap.parse_args(argv)
@@ -163,7 +163,7 @@ def main(argv=None) -> int:
     gap_exact, _ = entry_gap("full", exact=True)
     lines.append(f"| the true angular acceleration (analysis only) | – | – | – | | | {_g(gap_exact)} |")
     lines.append("")
-    lines.append(f"(`python -m quadfmu.results.fidelity`, {time.perf_counter() - t_start:.0f} s)")
+    lines.append(f"(`python -m quadfmu.report.fidelity`, {time.perf_counter() - t_start:.0f} s)")
     text = "\n".join(lines) + "\n"
     print(text)
     if args.out:

@@ -8,7 +8,7 @@
 
 Each engine runs either a system built in code from the scenario (instances,
 start values, connections) or an SSP archive written by
-:func:`quadfmu.orchestrator.ssp.export_ssp`, which the engine loads itself.
+:func:`quadfmu.interop.ssp.export_ssp`, which the engine loads itself.
 
 What the engines do, and what they cannot express:
 
@@ -19,7 +19,7 @@ What the engines do, and what they cannot express:
   the contents of our SSP archive: the toolbox's own SSP reader skips parameter
   bindings, so the start values are passed to it from the archive), with the event
   variables as container inputs and the recorded outputs as container outputs; the
-  components are listed in the order :func:`quadfmu.orchestrator.ssp.component_order`
+  components are listed in the order :func:`quadfmu.interop.ssp.component_order`
   gives. It initializes the embedded FMUs in that order and ignores
   ``dependencies=""`` (it warns of a "loop of links"): in sequential mode, where the
   order must be the stepping order, a unit listed before the sources of its inputs is
@@ -97,8 +97,7 @@ def system_from_scenario(scenario, resolver, variant: str | None = None,
                          algorithm: str = "jacobi") -> SystemSpec:
     """The system of a scenario (a path or a Scenario), resolved with our scenario rules;
     ``algorithm`` decides the listing order of the components."""
-    from .master import prepare_system
-    from .scenario import Scenario, load_scenario
+    from quadfmu.orchestrator import Scenario, load_scenario, prepare_system
 
     from .ssp import component_order
 
@@ -583,7 +582,7 @@ def agreement_report(scenario_path, resolver, engines=None, ssp: bool = False,
     "columns": [Column, ...], "skipped": {engine: reason}}."""
     import tempfile
 
-    from .master import run_scenario
+    from quadfmu.orchestrator import run_scenario
 
     refs: dict[str, Any] = {}
     columns: list[Column] = []
@@ -628,7 +627,7 @@ def agreement_report(scenario_path, resolver, engines=None, ssp: bool = False,
     return {"references": refs, "columns": columns, "skipped": skipped}
 
 
-def _configure(p) -> None:
+def configure(p) -> None:
     p.add_argument("scenario", nargs="?", default="lemniscate-jacobi",
                    help="scenario file or name (default: lemniscate-jacobi)")
     p.add_argument("--ssp", action="store_true", help="also run each engine from an SSP archive")
@@ -639,9 +638,9 @@ def _configure(p) -> None:
     p.add_argument("--markdown", action="store_true", help="print a Markdown table")
 
 
-def _handler(args) -> int:
-    from quadfmu.fmus import build
-    from .cli import UsageError, resolve_scenario_path
+def command(args, fmus, scenarios=None) -> int:
+    """``masters``: ``fmus()`` gives the model name -> .fmu path of the application."""
+    from quadfmu.orchestrator.command import UsageError, resolve_scenario_path
 
     engines = [e.strip() for e in args.engines.split(",") if e.strip()]
     algorithms = [a.strip() for a in args.algorithms.split(",") if a.strip()]
@@ -651,8 +650,8 @@ def _handler(args) -> int:
     for a in algorithms:
         if a not in ("jacobi", "gauss-seidel"):
             raise UsageError(f"--algorithms: unknown algorithm {a!r} (jacobi or gauss-seidel)")
-    path = resolve_scenario_path(args.scenario)
-    rep = agreement_report(path, build.ensure_built(), engines=engines, ssp=args.ssp, algorithms=algorithms)
+    path = resolve_scenario_path(args.scenario, scenarios)
+    rep = agreement_report(path, fmus(), engines=engines, ssp=args.ssp, algorithms=algorithms)
     cols = rep["columns"]
     for engine, why in rep["skipped"].items():
         print(f"# {engine}: not available ({why})")
@@ -684,8 +683,3 @@ def _handler(args) -> int:
             print(f"#   {c.first_row_note}")
     return 0 if worst <= 1e-9 else 1
 
-
-def register(commands) -> None:
-    from .cli import Command
-    commands["masters"] = Command("compare a scenario on libcosim, Ecos and the FMU Container with our runs",
-                                  _configure, _handler)

@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import sys
 from pathlib import Path
 
 DEFAULT_SCENARIO = "lemniscate"
@@ -23,7 +22,7 @@ DEFAULT_SCENARIO = "lemniscate"
 
 def measure(scenario_path: Path, repeat: int = 5) -> dict:
     from quadfmu.fmus import build
-    from .master import run_scenario
+    from quadfmu.orchestrator import run_scenario
 
     fmus = build.ensure_built()
     classes = build.slave_classes()
@@ -47,18 +46,19 @@ def measure(scenario_path: Path, repeat: int = 5) -> dict:
     return out
 
 
-def _configure(p: argparse.ArgumentParser) -> None:
+def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO,
                    help="scenario file or name (default: lemniscate)")
     p.add_argument("--repeat", type=int, default=5, help="runs per path (default 5)")
     p.add_argument("--json", metavar="FILE", help="also write the figures to FILE as JSON")
 
 
-def _handler(args: argparse.Namespace) -> int:
-    from .cli import UsageError, resolve_scenario_path
+def command(args: argparse.Namespace, scenarios=None) -> int:
+    """``quadfmu bench``."""
+    from quadfmu.orchestrator.command import UsageError, resolve_scenario_path
     if args.repeat < 1:
         raise UsageError(f"--repeat must be >= 1, got {args.repeat}")
-    path = resolve_scenario_path(args.scenario)
+    path = resolve_scenario_path(args.scenario, scenarios)
     res = measure(path, args.repeat)
     print(f"{path.name}: {res['sim_s']:.2f} s simulated, {res['steps']} steps, median of {args.repeat} runs each")
     print(f"  {'path':<12} {'wall [s]':>9} {'x real time':>12} {'us/step':>9}")
@@ -69,14 +69,3 @@ def _handler(args: argparse.Namespace) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
     return 0
-
-
-def register(commands) -> None:
-    from .cli import Command
-    commands["bench"] = Command("time a scenario through the FMUs and in-process", _configure, _handler)
-
-
-if __name__ == "__main__":  # pragma: no cover
-    from . import cli
-    register(cli.COMMANDS)
-    sys.exit(cli.main(["bench", *sys.argv[1:]]))

@@ -46,7 +46,7 @@ import sysconfig
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["HostEnv", "HostEnvError", "host_env", "libpython", "register", "DEFAULT_PACKAGES", "LOADER_VAR"]
+__all__ = ["HostEnv", "HostEnvError", "host_env", "libpython", "configure", "command", "DEFAULT_PACKAGES", "LOADER_VAR"]
 
 #: Python packages the FMUs import beyond the standard library and what they bundle: none.
 DEFAULT_PACKAGES: tuple[str, ...] = ()
@@ -154,7 +154,7 @@ def host_env(packages=DEFAULT_PACKAGES, preload: bool = False) -> HostEnv:
 # --------------------------------------------------------------------------- CLI
 
 
-def _configure(p: argparse.ArgumentParser) -> None:
+def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--format", choices=("sh", "json", "lines"), default="sh",
                    help="sh: export lines for a shell (default); json; lines: NAME=VALUE")
     p.add_argument("--preload", action="store_true",
@@ -165,8 +165,9 @@ def _configure(p: argparse.ArgumentParser) -> None:
                         "none); with --preload their folders go to PYTHONPATH")
 
 
-def _handler(args: argparse.Namespace) -> int:
-    from .cli import UsageError
+def command(args: argparse.Namespace) -> int:
+    """``host-env``."""
+    from quadfmu.orchestrator.command import UsageError
 
     packages = [p.strip() for p in args.packages.split(",") if p.strip()]
     try:
@@ -191,8 +192,3 @@ def _handler(args: argparse.Namespace) -> int:
             print(f"export {k}={shlex.quote(v)}")
     return 0
 
-
-def register(commands) -> None:
-    from .cli import Command
-    commands["host-env"] = Command("print the environment a non-Python FMI host needs for these FMUs",
-                                   _configure, _handler)

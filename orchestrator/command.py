@@ -1,0 +1,196 @@
+"""The engine's command-line pieces: ``run`` and ``list`` for any FMUs, and the dispatch that
+turns a command's outcome into an exit code.
+
+The pieces know no FMU: an application (``quadfmu.cli``) gives them where its scenarios
+live and how model names resolve (to .fmu files, or to slave classes for in-process runs).
+
+Exit codes: 0 when a run completed and every criterion and comparison passed; 1 when one
+failed or the run failed or diverged; 2 on bad input (scenario errors, an FMU refusing its
+parameters at initialization, missing files, a bad option), reported as one line on stderr.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterator, Mapping
+
+try:
+    import tomllib
+except ModuleNotFoundError:      # Python 3.10
+    import tomli as tomllib
+
+from .schema import ScenarioError
+
+__all__ = ["Command", "UsageError", "LazyModels", "fmu_dir_models", "find_scenarios",
+           "resolve_scenario_path", "add_model_options", "model_resolver", "configure_run",
+           "run_command", "list_command", "dispatch", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT"]
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+class UsageError(Exception):
+    """Bad input detected by a command: printed as one line, exit code 2."""
+
+
+@dataclass(frozen=True)
+class Command:
+    help: str
+    configure: Callable[[argparse.ArgumentParser], None]
+    handler: Callable[[argparse.Namespace], int]
+
+
+class LazyModels(Mapping):
+    """Model name -> .fmu path or class, asking ``load`` (a builder, say) only when first needed."""
+
+    def __init__(self, load: Callable[[], Mapping[str, Any]]):
+        self._load = load
+        self._models: Mapping[str, Any] | None = None
+
+    def _get(self) -> Mapping[str, Any]:
+        if self._models is None:
+            self._models = dict(self._load())
+        return self._models
+
+    def __getitem__(self, name: str) -> Any:
+        return self._get()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._get())
+
+    def __len__(self) -> int:
+        return len(self._get())
+
+
+def fmu_dir_models(directory: Path) -> dict[str, Path]:
+    """Model name -> .fmu file of every FMU in a folder."""
+    if not directory.is_dir():
+        raise UsageError(f"{directory}: FMU folder not found")
+    return {p.stem: p for p in sorted(directory.glob("*.fmu"))}
+
+
+def find_scenarios(folder) -> list[Any]:
+    """The scenario files (``*.toml``) of a folder, by name."""
+    return sorted((p for p in folder.iterdir() if p.name.endswith(".toml")), key=lambda p: p.name)
+
+
+def resolve_scenario_path(arg: str, folder=None) -> Path:
+    """A path, or the name of a scenario in ``folder``."""
+    p = Path(arg)
+    if p.is_file() or p.suffix == ".toml" or "/" in arg or folder is None:
+        return p
+    cand = folder / f"{arg}.toml"
+    if cand.is_file():
+        return Path(str(cand))
+    return p
+
+
+def add_model_options(p: argparse.ArgumentParser) -> None:
+    """--algorithm, --fmu-dir and --in-process: how the scenarios' FMUs are run."""
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default=None,
+                   help="override the co-simulation algorithm of the scenario")
+    p.add_argument("--fmu-dir", type=Path, default=None,
+                   help="take FMUs by model name from DIR/<name>.fmu instead of building them")
+    p.add_argument("--in-process", action="store_true",
+                   help="run the pythonfmu slave classes directly in Python instead of the FMUs")
+
+
+def model_resolver(args: argparse.Namespace, fmus: Callable[[], Mapping[str, Any]],
+                   classes: Callable[[], Mapping[str, Any]]) -> Mapping[str, Any]:
+    """What the options of :func:`add_model_options` ask for: the FMUs of a folder, the
+    application's FMUs (``fmus()``, asked when first needed) or its slave classes."""
+    if getattr(args, "in_process", False):
+        if getattr(args, "fmu_dir", None) is not None:
+            raise UsageError("--in-process and --fmu-dir exclude each other")
+        return LazyModels(classes)
+    if getattr(args, "fmu_dir", None) is not None:
+        return fmu_dir_models(args.fmu_dir)
+    return LazyModels(fmus)
+
+
+# --------------------------------------------------------------------------- run, list
+
+
+def configure_run(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="scenario file (or the name of a listed scenario)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: out/<scenario name>)")
+    add_model_options(p)
+    p.add_argument("--variant", action="append", default=None, metavar="NAME",
+                   help="run only this variant (repeatable)")
+    p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
+
+
+def run_command(args: argparse.Namespace, resolver: Mapping[str, Any], scenarios=None) -> int:
+    """``run``: run a scenario, print its summary, write its results."""
+    from . import outputs
+    from .master import run_scenario
+    from .reader import load_scenario
+
+    scenario = load_scenario(resolve_scenario_path(args.scenario, scenarios))
+    out_dir = args.out if args.out is not None else Path("out") / scenario.name
+    result = run_scenario(scenario, resolver=resolver, out_dir=out_dir, algorithm=args.algorithm,
+                          in_process=args.in_process, variants=args.variant,
+                          plots=not args.no_plots)
+    print(outputs.format_summary(scenario, result))
+    print(f"results in {out_dir}")
+    if result.bad_input:
+        r = next(r for r in result.runs.values() if r.bad_input)
+        fmu = r.failure.get("fmu")
+        key = f"fmus.{fmu}" if fmu in scenario.fmus else "fmus"
+        where = f" (variant {r.variant!r})" if r.variant else ""
+        print(f"{scenario.file}: {key}: {r.message}{where}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return EXIT_OK if result.passed else EXIT_FAILED
+
+
+def list_command(args: argparse.Namespace, scenarios) -> int:
+    """``list``: the scenarios of a folder, one line each with its description."""
+    items = find_scenarios(scenarios)
+    if not items:
+        print("no scenarios found")
+        return EXIT_OK
+    width = max(len(p.name[:-5]) for p in items)
+    for p in items:
+        try:
+            data = tomllib.loads(p.read_text(encoding="utf-8"))
+            desc = data.get("scenario", {}).get("description", "")
+            desc = " ".join(str(desc).split())
+        except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError, AttributeError) as e:
+            desc = f"(unreadable: {' '.join(str(e).split())})"
+        print(f"{p.name[:-5]:<{width}}  {desc}")
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- dispatch
+
+
+def build_parser(prog: str, description: str, commands: Mapping[str, Command]) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=prog, description=description)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    for name, cmd in commands.items():
+        p = sub.add_parser(name, help=cmd.help, description=cmd.help)
+        cmd.configure(p)
+        p.set_defaults(_handler=cmd.handler)
+    return parser
+
+
+def dispatch(parser: argparse.ArgumentParser, argv: list[str] | None = None, prog: str = "quadfmu") -> int:
+    """Parse ``argv`` and run its command; bad input is one line on stderr and exit code 2."""
+    args = parser.parse_args(argv)
+    try:
+        return int(args._handler(args))
+    except ScenarioError as e:
+        print(str(e), file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except UsageError as e:
+        print(f"{prog}: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as e:
+        where = f"{e.filename}: " if getattr(e, "filename", None) else ""
+        print(f"{prog}: {where}{e.strerror or e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED

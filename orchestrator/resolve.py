@@ -1,0 +1,355 @@
+"""Binding a scenario against the FMUs' model descriptions: every variable reference is
+checked (causality, type, variability), connections are expanded to scalar links, and
+the recorded signals are chosen. Problems are :class:`ScenarioError` lines naming the
+file and the key."""
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Mapping
+
+from .schema import FmuSpec, Scenario, ScenarioError, split_signal
+from .reader import _is_number, _type_name
+
+# --------------------------------------------------------------------------- model info
+
+
+@dataclass(frozen=True)
+class Variable:
+    name: str
+    vr: int
+    type: str              # Real | Integer | Boolean | String | Enumeration
+    causality: str         # parameter | calculatedParameter | input | output | local | independent
+    variability: str       # constant | fixed | tunable | discrete | continuous
+    index: int             # 1-based position in ModelVariables
+    description: str = ""
+    start: str | None = None   # the start value as written in the model description
+
+
+@dataclass
+class ModelInfo:
+    """What the orchestrator needs from a modelDescription."""
+    model_name: str
+    guid: str
+    model_identifier: str
+    variables: dict[str, Variable]
+    # output name -> names of the variables it depends on; None = all inputs (FMI 2.0
+    # rule for a missing dependencies attribute)
+    dependencies: dict[str, tuple[str, ...] | None]
+
+    @classmethod
+    def from_fmpy(cls, md: Any) -> "ModelInfo":
+        variables: dict[str, Variable] = {}
+        index_of: dict[int, str] = {}
+        for i, v in enumerate(md.modelVariables):
+            variables[v.name] = Variable(
+                name=v.name, vr=int(v.valueReference), type=v.type,
+                causality=v.causality or "local", variability=v.variability or "continuous",
+                index=i + 1, description=v.description or "",
+                start=None if v.start is None else str(v.start))
+            index_of[id(v)] = v.name
+        deps: dict[str, tuple[str, ...] | None] = {}
+        for u in md.outputs:
+            if u.dependencies is None:
+                deps[u.variable.name] = None
+            else:
+                deps[u.variable.name] = tuple(d.name for d in u.dependencies)
+        for v in variables.values():
+            if v.causality == "output" and v.name not in deps:
+                deps[v.name] = None
+        ident = md.coSimulation.modelIdentifier if md.coSimulation is not None else md.modelName
+        return cls(model_name=md.modelName, guid=md.guid, model_identifier=ident,
+                   variables=variables, dependencies=deps)
+
+    def names(self, causality: str, type_: str | None = None) -> list[str]:
+        return [v.name for v in self.variables.values()
+                if v.causality == causality and (type_ is None or v.type == type_)]
+
+    @property
+    def inputs(self) -> list[str]:
+        return self.names("input")
+
+    @property
+    def outputs(self) -> list[str]:
+        return self.names("output")
+
+    def has_feedthrough(self, output: str) -> bool:
+        """True when the output depends directly on at least one input."""
+        deps = self.dependencies.get(output)
+        if deps is None:
+            return bool(self.inputs)
+        return any(self.variables[d].causality == "input" for d in deps if d in self.variables)
+
+
+# --------------------------------------------------------------------------- resolution
+
+
+@dataclass
+class Link:
+    """One resolved scalar Real connection."""
+    key: str                   # connections[i]
+    src: Variable
+    src_fmu: str
+    dst: Variable
+    dst_fmu: str
+    feedthrough: bool          # the source output depends directly on an input
+
+
+@dataclass
+class ResolvedSystem:
+    scenario: Scenario
+    variant: str | None
+    fmus: dict[str, FmuSpec]
+    infos: dict[str, ModelInfo]
+    links: list[Link]
+    parameters: dict[str, list[tuple[Variable, Any]]]     # fmu -> typed start values
+    events: list[tuple[int, float, list[tuple[str, Variable, Any]]]]   # (index, time, sets)
+    recorded: list[str]            # "fmu.var" in buffer order (grouped by FMU)
+    record_vars: dict[str, list[Variable]]   # fmu -> Real variables read after each step
+    notes: list[str] = field(default_factory=list)   # [[agree]] entries whose values differ
+
+
+def _typed_value(file: str, key: str, var: Variable, value: Any, fmu: str) -> Any:
+    t = var.type
+    where = f"'{fmu}.{var.name}' is {t}"
+    if t == "Real":
+        if not _is_number(value):
+            raise ScenarioError(file, key, f"{where}: expected a number, got {_type_name(value)}")
+        return float(value)
+    if t in ("Integer", "Enumeration"):
+        if isinstance(value, bool) or not isinstance(value, int):
+            if isinstance(value, float) and value.is_integer():
+                return int(value)
+            raise ScenarioError(file, key, f"{where}: expected an integer, got {_type_name(value)}")
+        if not -2**31 <= value < 2**31:
+            raise ScenarioError(file, key, f"{where}: {value} does not fit a 32-bit integer")
+        return value
+    if t == "Boolean":
+        if not isinstance(value, bool):
+            raise ScenarioError(file, key, f"{where}: expected true or false, got {_type_name(value)}")
+        return value
+    if t == "String":
+        if not isinstance(value, str):
+            raise ScenarioError(file, key, f"{where}: expected a string, got {_type_name(value)}")
+        return value
+    raise ScenarioError(file, key, f"{where}: variables of this type are not supported")
+
+
+def _unknown_variable(file: str, key: str, fmu: str, var: str, info: ModelInfo,
+                      causality: str | Iterable[str] | None, where: str) -> ScenarioError:
+    if isinstance(causality, str):
+        causality = (causality,)
+    pool = [v.name for v in info.variables.values()
+            if causality is None or v.causality in causality]
+    kinds = "variables" if causality is None else "/".join(c + "s" for c in causality)
+    close = difflib.get_close_matches(var, pool, n=3, cutoff=0.6)
+    if close:
+        hint = "did you mean " + ", ".join(repr(c) for c in close) + "?"
+    else:
+        shown = ", ".join(pool[:40]) + (", ..." if len(pool) > 40 else "")
+        hint = f"FMU '{fmu}' has {kinds}: {shown or 'none'}"
+    return ScenarioError(file, key, f"unknown variable '{fmu}.{var}'{where} ({hint})")
+
+
+def resolve_system(scenario: Scenario, infos: Mapping[str, ModelInfo],
+                   variant: str | None = None,
+                   fmus: Mapping[str, FmuSpec] | None = None) -> ResolvedSystem:
+    """Check every variable reference against the FMUs' model descriptions."""
+    file = scenario.file
+    fmus = dict(fmus) if fmus is not None else scenario.fmus_for_variant(variant)
+    where = f" in variant '{variant}'" if variant else ""
+
+    def lookup(key: str, fmu: str, var: str, causality: Iterable[str] | None) -> Variable:
+        info = infos[fmu]
+        v = info.variables.get(var)
+        if v is None:
+            raise _unknown_variable(file, key, fmu, var, info, causality, where)
+        return v
+
+    def article(word: str) -> str:
+        return ("an " if word[0] in "aeiou" else "a ") + word
+
+    # parameters
+    parameters: dict[str, list[tuple[Variable, Any]]] = {}
+    for name, spec in fmus.items():
+        out = []
+        for pname, value in spec.parameters.items():
+            group = "files" if pname in spec.files else "parameters"
+            key = f"fmus.{name}.{group}.{pname}"
+            if variant and pname in scenario.variants[variant].fmus.get(name, {}).get("parameters", {}):
+                key = f"variants.{variant}.fmus.{name}.{group}.{pname}"
+            v = lookup(key, name, pname, ("parameter", "input"))
+            if v.causality not in ("parameter", "input"):
+                raise ScenarioError(file, key, f"'{name}.{pname}' is {article(v.causality)}{where}; "
+                                               "only parameters and inputs can be given start values")
+            if v.variability == "constant":
+                raise ScenarioError(file, key, f"'{name}.{pname}' is a constant{where}")
+            out.append((v, _typed_value(file, key, v, value, name)))
+        parameters[name] = out
+
+    # connections
+    links: list[Link] = []
+    into: dict[tuple[str, str], Link] = {}
+
+    def add_link(key: str, sf: str, sv: Variable, tf: str, tv: Variable) -> None:
+        for fmu, var, side, want in ((sf, sv, "from", "output"), (tf, tv, "to", "input")):
+            if var.causality != want:
+                raise ScenarioError(file, f"{key}.{side}",
+                                    f"'{fmu}.{var.name}' is {article(var.causality)}{where}; "
+                                    "connections go from an output to an input")
+        for fmu, var, side in ((sf, sv, "from"), (tf, tv, "to")):
+            if var.type != "Real":
+                raise ScenarioError(file, f"{key}.{side}",
+                                    f"'{fmu}.{var.name}' is {var.type}{where}; only Real variables can be "
+                                    "connected (set Integer/Boolean variables with parameters or events)")
+        prev = into.get((tf, tv.name))
+        if prev is not None:
+            raise ScenarioError(file, f"{key}.to",
+                                f"input '{tf}.{tv.name}' is already connected from "
+                                f"'{prev.src_fmu}.{prev.src.name}' ({prev.key})")
+        link = Link(key=key, src=sv, src_fmu=sf, dst=tv, dst_fmu=tf,
+                    feedthrough=infos[sf].has_feedthrough(sv.name))
+        into[(tf, tv.name)] = link
+        links.append(link)
+
+    for c in scenario.connections:
+        if c.match is None:
+            sv = lookup(f"{c.key}.from", c.from_fmu, c.from_var, ("output",))
+            tv = lookup(f"{c.key}.to", c.to_fmu, c.to_var, ("input",))
+            add_link(c.key, c.from_fmu, sv, c.to_fmu, tv)
+            continue
+        src_info, dst_info = infos[c.from_fmu], infos[c.to_fmu]
+        inputs = set(dst_info.inputs)
+        outputs = set(src_info.outputs)
+        for j, ex in enumerate(c.exclude):
+            if ex not in inputs and ex not in outputs:
+                raise ScenarioError(file, f"{c.key}.exclude[{j}]",
+                                    f"{ex!r} is neither an output of '{c.from_fmu}' nor an input "
+                                    f"of '{c.to_fmu}'{where}")
+        pairs = []
+        for out in src_info.outputs:
+            if not out.startswith(c.prefix_from):
+                continue
+            target = c.prefix_to + out[len(c.prefix_from):]
+            if target in inputs and out not in c.exclude and target not in c.exclude:
+                pairs.append((out, target))
+        if not pairs:
+            raise ScenarioError(file, c.key, f"no output of '{c.from_fmu}' matches an input of "
+                                             f"'{c.to_fmu}' by name{where}")
+        for out, target in pairs:
+            add_link(c.key, c.from_fmu, src_info.variables[out], c.to_fmu, dst_info.variables[target])
+
+    # events
+    events = []
+    for e in scenario.events:
+        sets = []
+        for fmu, var, value in e.sets:
+            key = f"{e.key}.set.{fmu}.{var}"
+            v = lookup(key, fmu, var, ("input", "parameter"))
+            if v.causality == "input":
+                link = into.get((fmu, var))
+                if link is not None:
+                    raise ScenarioError(file, key, f"input '{fmu}.{var}' is connected from "
+                                                   f"'{link.src_fmu}.{link.src.name}' ({link.key}); "
+                                                   "an event cannot set it")
+            elif v.causality == "parameter":
+                if v.variability != "tunable":
+                    raise ScenarioError(file, key, f"parameter '{fmu}.{var}' is {v.variability}{where}; "
+                                                   "only tunable parameters can change during the run")
+            else:
+                raise ScenarioError(file, key, f"'{fmu}.{var}' is {article(v.causality)}{where}; "
+                                               "events set inputs or tunable parameters")
+            sets.append((fmu, v, _typed_value(file, key, v, value, fmu)))
+        events.append((e.index, e.time, sets))
+
+    # recorded signals, grouped per FMU in model-description order
+    wanted: dict[str, set[str]] = {name: set() for name in fmus}
+    for link in links:
+        wanted[link.src_fmu].add(link.src.name)
+
+    def want(key: str, sig: str, wildcard: bool = False) -> None:
+        fmu, var = split_signal(sig)
+        info = infos[fmu]
+        if wildcard and var == "*":
+            wanted[fmu].update(info.names("output", "Real"))
+            return
+        v = lookup(key, fmu, var, None)
+        if v.type != "Real":
+            raise ScenarioError(file, key, f"'{sig}' is {v.type}{where}; only Real variables are recorded")
+        wanted[fmu].add(var)
+
+    for j, s in enumerate(scenario.record):
+        want(f"record.signals[{j}]", s, wildcard=True)
+    if scenario.abort is not None:
+        for j, s in enumerate(scenario.abort.signals):
+            want(f"abort.signals[{j}]", s)
+    for m in scenario.metrics.values():
+        for s in m.referenced_signals():
+            want(m.key, s)
+    for p in scenario.plots:
+        for s in p.referenced_signals():
+            want(p.key, s)
+
+    record_vars: dict[str, list[Variable]] = {}
+    recorded: list[str] = []
+    for name in fmus:
+        vs = sorted((infos[name].variables[v] for v in wanted[name]), key=lambda v: v.index)
+        record_vars[name] = vs
+        recorded += [f"{name}.{v.name}" for v in vs]
+
+    # [[agree]]: the value each variable starts with (as set here, else its start value)
+    notes = []
+    for a in scenario.agree:
+        values = []
+        for j, sig in enumerate(a.variables):
+            fmu, var = split_signal(sig)
+            v = lookup(f"{a.key}.variables[{j}]", fmu, var, None)
+            given = [x for w, x in parameters[fmu] if w.name == var]
+            if given:
+                values.append(given[-1])
+            elif v.start is not None:
+                values.append(_start_value(v))
+            else:
+                raise ScenarioError(file, f"{a.key}.variables[{j}]",
+                                    f"'{sig}' has no start value{where} and the scenario sets none")
+        if not _agree(values, a.rtol):
+            parts = [f"{sig} = {_show(x)}" for sig, x in zip(a.variables, values)]
+            shown = ", ".join(parts[:-1]) + " and " + parts[-1]
+            notes.append(f"{shown} differ ({a.key}){': ' + a.note if a.note else ''}")
+
+    return ResolvedSystem(scenario=scenario, variant=variant, fmus=fmus, infos=dict(infos),
+                          links=links, parameters=parameters, events=events,
+                          recorded=recorded, record_vars=record_vars, notes=notes)
+
+
+def _start_value(v: Variable) -> Any:
+    """A start value of the model description in its Python type."""
+    text = v.start or ""
+    if v.type == "Real":
+        try:
+            return float(text)
+        except ValueError:
+            return text
+    if v.type in ("Integer", "Enumeration"):
+        try:
+            return int(text)
+        except ValueError:
+            return text
+    if v.type == "Boolean":
+        return text.strip().lower() in ("true", "1")
+    return text
+
+
+def _agree(values: list[Any], rtol: float) -> bool:
+    first = values[0]
+    for x in values[1:]:
+        if _is_number(first) and _is_number(x):
+            if not abs(float(x) - float(first)) <= rtol * max(abs(float(x)), abs(float(first))):
+                return False
+        elif x != first:
+            return False
+    return True
+
+
+def _show(x: Any) -> str:
+    return f"{x:g}" if isinstance(x, float) else repr(x) if isinstance(x, str) else str(x)

@@ -1,1 +1,0 @@
-"""The results section of quadfmu: the comparison scenarios flown and written up (quadfmu report)."""
