@@ -11,16 +11,13 @@ parameters at initialization, missing files, a bad option), reported as one line
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping
 
-try:
-    import tomllib
-except ModuleNotFoundError:      # Python 3.10
-    import tomli as tomllib
-
+from .reader import read_scenario_data
 from .schema import ScenarioError
 
 __all__ = ["Command", "UsageError", "LazyModels", "fmu_dir_models", "find_scenarios",
@@ -153,10 +150,10 @@ def list_command(args: argparse.Namespace, scenarios) -> int:
     width = max(len(p.name[:-5]) for p in items)
     for p in items:
         try:
-            data = tomllib.loads(p.read_text(encoding="utf-8"))
+            data = read_scenario_data(p, p.name)
             desc = data.get("scenario", {}).get("description", "")
             desc = " ".join(str(desc).split())
-        except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError, AttributeError) as e:
+        except (ScenarioError, AttributeError) as e:
             desc = f"(unreadable: {' '.join(str(e).split())})"
         print(f"{p.name[:-5]:<{width}}  {desc}")
     return EXIT_OK
@@ -187,6 +184,12 @@ def dispatch(parser: argparse.ArgumentParser, argv: list[str] | None = None, pro
     except UsageError as e:
         print(f"{prog}: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:              # `quadfmu list | head`: the reader left, nothing to say
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except OSError:
+            pass
+        return EXIT_OK
     except OSError as e:
         where = f"{e.filename}: " if getattr(e, "filename", None) else ""
         print(f"{prog}: {where}{e.strerror or e}", file=sys.stderr)

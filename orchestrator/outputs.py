@@ -4,11 +4,13 @@ Single run, in DIR:
     timeseries.csv    header ``time,fmu.var,...``; values with 17 significant digits
     metrics.json      scenario, passed, status, message, criteria, every metric under
                       its own name, notes, wall_s, total_s, sim_s, steps, algorithm, ...
+    scenario.json     the scenario as run: its TOML with what it extends merged in
     <plots>.png       one per [[plots]] entry
 
 Variant run, in DIR:
     metrics.json      scenario, passed, status, message, "variants": {name: <the keys of
                       a single run>}, "comparisons": [...]
+    scenario.json     as for a single run
     <variant>/timeseries.csv
     <plots>.png       one per [[plots]] entry, the variants overlaid (one colour each)
 """
@@ -120,6 +122,10 @@ def write_outputs(scenario: Scenario, out: RunResult | VariantsResult, out_dir: 
     p = out_dir / "metrics.json"
     p.write_text(json.dumps(metrics_document(scenario, out), indent=2, allow_nan=False) + "\n")
     written.append(p)
+    if scenario.source is not None:
+        p = out_dir / "scenario.json"
+        p.write_text(json.dumps(scenario.source, indent=2, default=str) + "\n")
+        written.append(p)
     if plots and scenario.plots:
         for spec in scenario.plots:
             target = out_dir / spec.file

@@ -3,6 +3,7 @@
 ``str()`` is one line naming the file and the key; array entries are numbered from 0."""
 from __future__ import annotations
 
+import copy
 import difflib
 import math
 try:
@@ -193,10 +194,7 @@ def _check_value(file: str, key: str, value: Any) -> Any:
 # --------------------------------------------------------------------------- parsing
 
 
-def load_scenario(path: str | Path, display_name: str | None = None) -> Scenario:
-    """Read and validate a scenario file (no FMU is loaded)."""
-    path = Path(path)
-    file = display_name or str(path)
+def _read_toml(path: Path, file: str) -> dict[str, Any]:
     try:
         text = path.read_bytes()
     except FileNotFoundError:
@@ -204,16 +202,130 @@ def load_scenario(path: str | Path, display_name: str | None = None) -> Scenario
     except OSError as e:
         raise ScenarioError(file, None, f"cannot read: {e.strerror or e}") from None
     try:
-        data = tomllib.loads(text.decode("utf-8"))
+        return tomllib.loads(text.decode("utf-8"))
     except UnicodeDecodeError as e:
         raise ScenarioError(file, None, f"not UTF-8 text: {e}") from None
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(file, None, f"TOML syntax error: {e}") from None
+
+
+#: arrays of tables that a scenario extending another merges entry by entry, by this key
+KEYED_ARRAYS = {"plots": "file", "criteria": "name", "comparisons": "name", "agree": "variables"}
+
+
+def _absolute_paths(data: dict[str, Any], folder: Path) -> None:
+    """Relative file paths of a base scenario (an .fmu file, ``files`` values) made absolute
+    from its own folder, before another file's keys are merged into it."""
+    def fix_fmus(fmus: Any) -> None:
+        if not isinstance(fmus, dict):
+            return
+        for spec in fmus.values():
+            if not isinstance(spec, dict):
+                continue
+            fmu = spec.get("fmu")
+            if isinstance(fmu, str) and fmu.lower().endswith(".fmu") and not Path(fmu).expanduser().is_absolute():
+                spec["fmu"] = str((folder / Path(fmu).expanduser()).resolve())
+            files = spec.get("files")
+            if isinstance(files, dict):
+                for k, v in list(files.items()):
+                    if isinstance(v, str) and v.strip() and not Path(v).expanduser().is_absolute():
+                        files[k] = str((folder / Path(v).expanduser()).resolve())
+    fix_fmus(data.get("fmus"))
+    variants = data.get("variants")
+    if isinstance(variants, dict):
+        for v in variants.values():
+            if isinstance(v, dict):
+                fix_fmus(v.get("fmus"))
+
+
+def _merge(base: dict[str, Any], child: dict[str, Any], file: str, top: bool = True) -> dict[str, Any]:
+    """``child`` over ``base``: tables merge key by key (a child's ``{ remove = true }``
+    deletes the base's key); the arrays of KEYED_ARRAYS merge entry by entry (see
+    :func:`_merge_keyed`); any other value of the child replaces the base's."""
+    out = dict(base)
+    for k, v in child.items():
+        if isinstance(v, dict) and v == {"remove": True}:     # drop the base's entry
+            if k not in out:
+                raise ScenarioError(file, k, "remove: the scenario it extends has no such key")
+            del out[k]
+        elif k in out and isinstance(out[k], dict) and isinstance(v, dict):
+            out[k] = _merge(out[k], v, file, top=False)
+        elif top and k in KEYED_ARRAYS and isinstance(v, list) and isinstance(out.get(k), list):
+            out[k] = _merge_keyed(out[k], v, k, KEYED_ARRAYS[k], file)
+        else:
+            out[k] = v
+    return out
+
+
+def _merge_keyed(base: list, child: list, name: str, key: str, file: str) -> list:
+    """A child entry whose ``key`` (criteria and comparisons: ``name``, or the metric's name
+    for a criterion without one; plots: ``file``) names a base entry changes that entry (its
+    other keys over the base's); ``replace = "<key>"`` puts the entry in the named one's
+    place; ``remove = true`` deletes the named entry; any other entry is appended."""
+    def ident(entry: Any) -> Any:
+        if not isinstance(entry, dict):
+            return None
+        return entry.get(key, entry.get("metric") if name == "criteria" else None)
+
+    out = list(base)
+    for j, entry in enumerate(child):
+        where = f"{name}[{j}]"
+        if not isinstance(entry, dict):
+            raise ScenarioError(file, where, f"expected a table, got {_type_name(entry)}")
+        target = entry.get("replace", ident(entry))
+        pos = next((i for i, b in enumerate(out) if ident(b) == target), None) if target is not None else None
+        if entry.get("remove") is True:
+            if pos is None:
+                raise ScenarioError(file, where, f"remove: the scenario it extends has no {name} entry "
+                                                 f"with {key} {target!r}")
+            del out[pos]
+        elif "replace" in entry:
+            if pos is None:
+                raise ScenarioError(file, f"{where}.replace", f"the scenario it extends has no {name} "
+                                                              f"entry with {key} {target!r}")
+            out[pos] = {k: v for k, v in entry.items() if k != "replace"}
+        elif pos is not None:
+            out[pos] = {**out[pos], **entry}
+        else:
+            out.append(entry)
+    return out
+
+
+def read_scenario_data(path: str | Path, display_name: str | None = None, _seen: tuple = ()) -> dict[str, Any]:
+    """The TOML of a scenario file with the scenario it ``extends`` (recursively) merged
+    under it, as the dictionary :func:`parse_scenario` validates."""
+    path = Path(path)
+    file = display_name or str(path)
+    data = _read_toml(path, file)
+    base_name = data.pop("extends", None)
+    if base_name is None:
+        return data
+    if not isinstance(base_name, str) or not base_name.strip():
+        raise ScenarioError(file, "extends", f"expected the file name of a scenario, got {_type_name(base_name)}")
+    base_path = (path.resolve().parent / Path(base_name).expanduser()).resolve()
+    if base_path in _seen or base_path == path.resolve():
+        raise ScenarioError(file, "extends", f"{base_name!r} extends this file again (a cycle)")
+    if not base_path.is_file():
+        raise ScenarioError(file, "extends", f"{base_name!r}: file not found ({base_path})")
+    base = read_scenario_data(base_path, base_name, _seen + (path.resolve(),))
+    _absolute_paths(base, base_path.parent)
+    if isinstance(base.get("scenario"), dict):
+        base["scenario"].pop("name", None)     # a scenario is named by its own file or key
+    return _merge(base, data, file)
+
+
+def load_scenario(path: str | Path, display_name: str | None = None) -> Scenario:
+    """Read and validate a scenario file (no FMU is loaded); a scenario that ``extends``
+    another is read with it merged in."""
+    path = Path(path)
+    file = display_name or str(path)
+    data = read_scenario_data(path, display_name)
     return parse_scenario(data, file=file, base_dir=path.resolve().parent, path=path)
 
 
 _TOP_KEYS = ("scenario", "fmus", "connections", "events", "record", "abort", "metrics",
-             "criteria", "plots", "variants", "comparisons", "summary", "agree")
+             "criteria", "plots", "variants", "comparisons", "summary", "agree",
+             "sweep")    # [sweep]: read and validated by quadfmu.orchestrator.sweep
 
 
 def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
@@ -448,7 +560,7 @@ def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
                     fmus=fmus, connections=connections, events=events, record=record,
                     abort=abort, metrics=metrics, criteria=criteria, plots=plots,
                     variants=variants, comparisons=comparisons,
-                    summary_metrics=summary_metrics, agree=agree)
+                    summary_metrics=summary_metrics, agree=agree, source=copy.deepcopy(dict(data)))
 
 
 def _parse_fmu(ft: _Table, key: str, base_dir: Path) -> FmuSpec:

@@ -16,6 +16,8 @@ Array entries are numbered from 0, as in ``connections[0]`` for the first
 
 Schema (all times in seconds)::
 
+    extends = "FILE"      optional: the scenario this one changes, merged under it by
+                          quadfmu.orchestrator.reader.read_scenario_data
     [scenario]            name, description, step_size > 0, stop_time > start_time,
                           start_time = 0, algorithm = "gauss-seidel" | "jacobi"
     [fmus.KEY]            fmu = model name (resolved by the caller's resolver) or a
@@ -268,6 +270,7 @@ class Scenario:
     comparisons: list[ComparisonSpec]
     summary_metrics: list[str] | None
     agree: list[AgreeSpec] = field(default_factory=list)
+    source: dict[str, Any] | None = None   # the TOML as read, with what it extends merged in
 
     @property
     def n_steps(self) -> int:

@@ -14,6 +14,8 @@ from quadfmu import cli
 from quadfmu.orchestrator import load_scenario, run_scenario
 from quadfmu.orchestrator.outputs import format_summary
 
+pytestmark = pytest.mark.slow
+
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 NAMES = ("circle", "helix", "yaw-step", "yaw-ramp", "waypoints", "table", "circle-infeasible")
 KINDS = {"circle": "circle", "helix": "helix", "yaw-step": "yaw_step", "yaw-ramp": "yaw_ramp",
@@ -106,6 +108,7 @@ def _copy_table(tmp_path, csv_text=None):
     d = tmp_path / "elsewhere"
     d.mkdir()
     shutil.copyfile(SCENARIOS / "table.toml", d / "table.toml")
+    shutil.copytree(SCENARIOS / "base", d / "base")          # what it extends comes along
     if csv_text is not None:
         (d / "table-figure8.csv").write_text(csv_text)
     return d / "table.toml"

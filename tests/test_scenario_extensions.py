@@ -117,13 +117,9 @@ def test_agree_entries_are_validated(agree, msg):
 
 
 def test_a_mass_mismatch_prints_one_note_and_does_not_change_the_exit_code(tmp_path, capsys):
-    text = (SCENARIOS / "armed-yaw-200.toml").read_text()
     path = tmp_path / "mismatch.toml"
-    path.write_text(text.replace("[fmus.position]\nfmu = \"QuadPositionController\"\n"
-                                 "parameters = { mode = 2 }",
-                                 "[fmus.position]\nfmu = \"QuadPositionController\"\n"
-                                 "parameters = { mode = 2, m = 0.5502 }"))
-    assert "m = 0.5502" in path.read_text()
+    path.write_text(f"extends = {str(SCENARIOS / 'armed-yaw-200.toml')!r}\n"
+                    "[fmus.position]\nparameters = { m = 0.5502 }\n")
     code = cli.main(["run", str(path), "--in-process", "--out", str(tmp_path / "o"), "--no-plots"])
     out = capsys.readouterr().out
     assert code == 0                           # 0.2 g of model error: every criterion passes
