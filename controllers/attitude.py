@@ -1,6 +1,6 @@
 """Quaternion backstepping attitude controller with integral action (Section 3.3).
 
-With the conventions of ERRATA.md:
+With the conventions of docs/ERRATA.md:
 
 * error quaternion e_q = q_d^-1 (x) q (57, corrected), so that
   R(e_q) = R_d^T R and R~ = R^T R_d = R(e_q)^T (28);
@@ -10,7 +10,7 @@ With the conventions of ERRATA.md:
 * integrator q_i_dot = q_ve (64);
 * x3 = sigma e_w + 2 k1 [theta x]([q_ve x] - q4e I) K_Delta^T + K_q q_ve + K_i q_i (70),
   with theta = R^T (g e3 - p_d_ddot) (29);
-* tau_n derived from V3_dot (71) (ERRATA.md on (73)):
+* tau_n derived from V3_dot (71) (docs/ERRATA.md on (73)):
   tau_n = sigma (-d/dt{2 k1 [theta x]([q_ve x] - q4e I) K_Delta^T} - (I + K_i) q_ve
                  - K_q q_ve_dot - K_w x3),
   with theta_dot = -[w x] theta - R^T p_d_dddot and q_ve_dot from (59);
@@ -82,7 +82,7 @@ class BacksteppingAttitudeController:
         self._sigma_next = float(state[7]) if len(state) > 7 else self.sigma
 
     def error(self, q, q_d):
-        """e_q = q_d^-1 (x) q (57, corrected in ERRATA.md)."""
+        """e_q = q_d^-1 (x) q (57, corrected in docs/ERRATA.md)."""
         return qmul(qconj(q_d), q)
 
     def compute(self, q, w, q_d, w_d, w_d_dot, K_delta, K_delta_dot, a_d, j_d, enable=True):

@@ -7,7 +7,7 @@ w1 = k_p, w2 = k_v. Gains that violate Lemma 1 are refused.
 Attitude loop (Section 4): LQR on the per-axis system (78) with weights
 Q_q, Q_w, Q_qi, R_q gives K1, K2, K3; they are converted to K_w, K_q, K_i
 either by (80) as printed (the paper's procedure, the default) or exactly,
-so that the loop the controller implements is the LQR loop (ERRATA.md on
+so that the loop the controller implements is the LQR loop (docs/ERRATA.md on
 (79): that loop has K2 = k_w + k_q/2, not the printed k_w + k_q).
 
 Plain Python only (this module runs inside the FMUs, whose host may have no
@@ -331,7 +331,7 @@ def loop_gains(k_w: float, k_q: float, k_i: float) -> tuple[float, float, float]
     tau_n = -(1 + k_i) q_ve - k_q q_ve_dot - k_w x3 with x3 = e_w + k_q q_ve + k_i q_i (70)
     and q_ve_dot = 1/2 e_w (59) gives e_w_dot = -K1 q_ve - K2 e_w - K3 q_i with
     K1 = 1 + k_i + k_w k_q, K2 = k_w + k_q/2, K3 = k_w k_i. The printed (79) has
-    K2 = k_w + k_q (ERRATA.md)."""
+    K2 = k_w + k_q (docs/ERRATA.md)."""
     return 1.0 + k_i + k_w * k_q, k_w + 0.5 * k_q, k_w * k_i
 
 
@@ -348,7 +348,7 @@ def convert_exact(K1: float, K2: float, K3: float) -> tuple[float, float, float]
 
     K1 = 1 + k_i + k_w k_q, K2 = k_w + k_q/2, K3 = k_w k_i; eliminating
     k_q = 2 (K2 - k_w) and k_i = K3 / k_w gives the cubic
-    2 k_w^3 - 2 K2 k_w^2 + (K1 - 1) k_w - K3 = 0 (ERRATA.md on (79)). Of its real
+    2 k_w^3 - 2 K2 k_w^2 + (K1 - 1) k_w - K3 = 0 (docs/ERRATA.md on (79)). Of its real
     roots with k_w, k_q, k_i > 0 the largest k_w is taken (the rate damping in k_w,
     as LQR puts it); for Table 1 there is only one real root."""
     real, _ = cubic_roots(2.0, -2.0 * K2, K1 - 1.0, -K3)

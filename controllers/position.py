@@ -17,7 +17,7 @@ reference (p_d and its derivatives up to the 4th, psi_d and two derivatives):
   K_Delta^T = -b s1 + c x_v + (c k_v / k_p) s1; ``"full"``, the gradient of V_s1 (A8)
   with respect to x_v, which adds the term through s1 = s(u1) that (67) omits,
   K_Delta^T = k_v M (a s1 - b x_v) + (c k_v / k_p - b) s1 + c x_v (the bracket of
-  (46), (A10); ERRATA.md on (67)); ``"off"``, K_Delta = 0. Only ``"full"`` makes
+  (46), (A10); docs/ERRATA.md on (67)); ``"off"``, K_Delta = 0. Only ``"full"`` makes
   the Delta terms of V3_dot cancel exactly, so that V3_dot = (74).
 
 w_d and w_d_dot (39) are the body rate of R_d = R(q_d) and its derivative,
@@ -524,7 +524,7 @@ class SaturatedPositionController(IntegralState, PositionControllerBase):
         ``"paper"``: (67), x_s^T P_s [0 I]^T + (1/k_c) s(u1)^T K_v with k_c = k_p / c
         (Appendix B), i.e. -b s1 + c x_v + (c k_v / k_p) s1.
         ``"full"``: the gradient of V_s1 (A8) with respect to x_v, which adds
-        k_v M (a s1 - b x_v), M of (47) (ERRATA.md on (67)); its derivative uses
+        k_v M (a s1 - b x_v), M of (47) (docs/ERRATA.md on (67)); its derivative uses
         d/dt (M y) exactly (saturation.mul_jacobian_dot).
         ``"off"``: zero."""
         form = self.coupling_form

@@ -627,9 +627,13 @@ def agreement_report(scenario_path, resolver, engines=None, ssp: bool = False,
     return {"references": refs, "columns": columns, "skipped": skipped}
 
 
-def configure(p) -> None:
-    p.add_argument("scenario", nargs="?", default="lemniscate-jacobi",
-                   help="scenario file or name (default: lemniscate-jacobi)")
+def configure(p, default_scenario: str | None = None) -> None:
+    """The ``masters`` options; without ``default_scenario`` the scenario must be given."""
+    if default_scenario is None:
+        p.add_argument("scenario", help="scenario file or name")
+    else:
+        p.add_argument("scenario", nargs="?", default=default_scenario,
+                       help=f"scenario file or name (default: {default_scenario})")
     p.add_argument("--ssp", action="store_true", help="also run each engine from an SSP archive")
     p.add_argument("--engines", default=",".join(ENGINES),
                    help="comma-separated engines (default: %(default)s)")

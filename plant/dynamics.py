@@ -1,6 +1,6 @@
 """Rigid-body quadrotor model of the paper's eqs. (2) and (5), in the body frame.
 
-Conventions (ERRATA.md): NED-like inertial frame with gravity ``+g e3`` (z points
+Conventions (docs/ERRATA.md): NED-like inertial frame with gravity ``+g e3`` (z points
 down, so altitude is ``-p_z``); thrust acts along ``-e3`` of the body;
 quaternions are scalar-last and ``R(q)`` maps body to inertial coordinates.
 

@@ -1,6 +1,6 @@
 """Rigid-body kinematics shared by the plant and the controllers.
 
-Conventions (see the paper's eqs. (2), (4), (5), (37) and ERRATA.md):
+Conventions (see the paper's eqs. (2), (4), (5), (37) and docs/ERRATA.md):
 
 * vectors are 3-tuples of floats, matrices are 3-tuples of row 3-tuples;
 * quaternions are scalar-last, ``q = (q1, q2, q3, q4) = [q_v; q4]``;

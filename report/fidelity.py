@@ -30,7 +30,10 @@ import numpy as np
 from quadfmu.controllers.attitude import BacksteppingAttitudeController
 from quadfmu.controllers.position import COUPLINGS, W_DOT_ESTIMATES, SaturatedPositionController
 from quadfmu.plant.dynamics import QuadrotorPlant
-from . import lyapunov as L
+try:
+    from . import lyapunov as L          # integrates V_s1 (A8) with scipy, a test extra
+except ModuleNotFoundError as e:
+    L, _MISSING = None, e.name
 
 ROOT = Path(__file__).resolve().parent.parent
 LEMNISCATE = ROOT / "scenarios" / "lemniscate.toml"
@@ -129,6 +132,10 @@ def main(argv=None) -> int:
     ap.add_argument("--scenario", type=Path, default=LEMNISCATE)
     ap.add_argument("--out", type=Path)
     args = ap.parse_args(argv)
+    if L is None:
+        print(f"{ap.prog}: needs {_MISSING} for the Lyapunov functions' reference integration "
+              f"(install it: pip install '.[test]')", file=sys.stderr)
+        return 2
     t_start = time.perf_counter()
     lines = ["| coupling (K_Delta) | RMSE from 15 s, x, y, z [mm] | lap-2 RMSE [mm] | final error [mm] | "
              "criteria | lemniscate: max |V3_dot - (74)| | saturated entry: max |V3_dot - (74)| |",

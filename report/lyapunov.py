@@ -1,7 +1,7 @@
 """The paper's Lyapunov functions evaluated along a flight, from their definitions.
 
 Everything here is written from the paper (equation numbers in the comments) and
-ERRATA.md, with numpy and scipy, independently of the controllers' own code: the
+docs/ERRATA.md, with numpy and scipy, independently of the controllers' own code: the
 controllers provide only their parameters, their states (eta, q_i, the sign sigma)
 and the signals they exchange (K_Delta, e_q, e_w, k_min). It serves the Lyapunov
 test (tests/test_lyapunov.py) and the fidelity tables (quadfmu.report.fidelity).
@@ -12,7 +12,7 @@ s1 = s(u1, eps1 k_min) (44) and x_s = [s1; x_v]:
 * V_s1 (A8) = 1/2 x_s^T P_s x_s + (1/k_c) int_0^|u1| mu kappa + (1/k_eta) int_0^|u2| mu kappa,
   k_c = k_p / c (Appendix B);
 * W = -x_s^T Q_m x_s with Q_m of (A11), M of (47) at u1;
-* G = dV_s1/dx_v = k_v M (a s1 - b x_v) + (c k_v / k_p - b) s1 + c x_v (ERRATA.md on (67));
+* G = dV_s1/dx_v = k_v M (a s1 - b x_v) + (c k_v / k_p - b) s1 + c x_v (docs/ERRATA.md on (67));
 * Delta (29) = 2 ([q_ve x] + q4e I) [q_ve x] theta, theta = R^T (g e3 - p_d_ddot);
 * x3 (70) = sigma e_w + 2 k1 [theta x]([q_ve x] - q4e I) K_Delta^T + K_q q_ve + K_i q_i;
 * V3 (71) = k1 V_s1 + x2^T x2 + 1/2 q_i^T K_i q_i + 1/2 x3^T x3 (66), x2 = [q_ve; 1 - |q4e|];
@@ -40,7 +40,7 @@ def skew(a) -> np.ndarray:
 
 
 def rotation(q) -> np.ndarray:
-    """R(q) body to inertial, scalar last (ERRATA.md conventions)."""
+    """R(q) body to inertial, scalar last (docs/ERRATA.md conventions)."""
     qv, q4 = np.asarray(q[:3], float), float(q[3])
     return (q4 * q4 - qv @ qv) * np.eye(3) + 2.0 * np.outer(qv, qv) + 2.0 * q4 * skew(qv)
 

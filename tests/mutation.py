@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("plant", "controllers", "fmus", "orchestrator", "scenarios", "results")
+PACKAGES = ("paper", "plant", "controllers", "fmus", "orchestrator", "interop", "report", "scenarios")
 
 FLIGHT = ["tests/test_lemniscate.py::test_thrust_and_usat_bounds_hold_at_every_step",
           "tests/test_lemniscate.py::test_tracking_error_decays_as_an_exact_model_implies",
@@ -177,7 +177,8 @@ def _copy_tree(src: Path, dest: Path) -> None:
     shutil.copytree(src, dest, ignore=ignore, symlinks=True)
     pkg = dest / "_import" / "quadfmu"
     pkg.mkdir(parents=True)
-    (pkg / "__init__.py").write_text("")
+    for module in (dest / "app").glob("*.py"):      # the package root: __init__, cli, bench
+        (pkg / module.name).symlink_to(module)
     for name in PACKAGES:
         (pkg / name).symlink_to(dest / name, target_is_directory=True)
 

@@ -21,7 +21,7 @@ with a count of 0:
     the C host of tests/c_host (compiled with gcc) runs the lemniscate's FMUs plus the three
     baselines for 15 s N times in a clean environment (``env -i PATH=/usr/bin:/bin``): exit 0.
 ``--fmucheck N``
-    FMUComplianceChecker (``fmuCheck.linux64`` in ``--tools``, default ../shared/tools; not a
+    FMUComplianceChecker (``fmuCheck.linux64`` in ``--tools``, default $QUADFMU_TOOLS or ../shared/tools; not a
     project dependency) checks each FMU N times (``-h 0.01 -s 2``) in that clean
     environment: exit code 0 and no error or warning reported, every time.
 
@@ -122,8 +122,7 @@ def soak_c_host(n: int) -> dict:
     import fmpy
 
     from quadfmu.fmus import build
-    sys.path.insert(0, str(HERE / "c_host"))
-    from c_host_plan import write_plan
+    from tests.c_host.c_host_plan import write_plan
 
     fmus = build.ensure_built()
     t0 = time.perf_counter()
@@ -182,7 +181,7 @@ def main(argv=None) -> int:
     ap.add_argument("--c-host", type=int, default=0, help="repeated C host runs of all seven FMUs (default 0)")
     ap.add_argument("--fmucheck", type=int, default=0,
                     help="repeated FMUComplianceChecker runs per FMU (default 0)")
-    ap.add_argument("--tools", type=Path, default=ROOT.parent / "shared" / "tools",
+    ap.add_argument("--tools", type=Path, default=Path(os.environ.get("QUADFMU_TOOLS", ROOT.parent / "shared" / "tools")),
                     help="folder of fmuCheck.linux64 (default: %(default)s)")
     ap.add_argument("--jobs", type=int, default=2, help="processes in parallel (default 2)")
     ap.add_argument("--quadfmu", default=None, help="the quadfmu command to soak (default: this Python's)")
@@ -230,5 +229,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, str(ROOT))
     sys.exit(main())

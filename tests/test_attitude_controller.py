@@ -143,7 +143,7 @@ def test_exact_conversion_reproduces_the_lqr_closed_loop(axis):
 
 
 def test_paper_gains_80_as_implemented_have_the_errata_eigenvalues():
-    """ERRATA.md (79): the (80) gains, as implemented, give -116.64, -1.099, -0.390 (roll)."""
+    """docs/ERRATA.md (79): the (80) gains, as implemented, give -116.64, -1.099, -0.390 (roll)."""
     M = _jacobian(lambda x: _closed_loop_rhs("paper", x), 9, 1e-6)
     eig = np.sort(np.linalg.eigvals(_axis_blocks(M)[0][0]).real)
     for got, want, tol in zip(eig, (-116.64, -1.099, -0.390), (0.005, 0.0005, 0.0005)):
@@ -181,7 +181,7 @@ def _sampled_map(conversion, h):
 @pytest.mark.parametrize("conversion, h, stable", [("paper", 0.01, True), ("exact", 0.01, False),
                                                     ("exact", 0.005, True)])
 def test_sampled_loop_spectral_radius(conversion, h, stable):
-    """ERRATA.md: sampled at 100 Hz the (80) loop is stable (spectral radius 0.996), the
+    """docs/ERRATA.md: sampled at 100 Hz the (80) loop is stable (spectral radius 0.996), the
     LQR-reproducing gains are not (1.35); at 200 Hz they are (0.998). The numerically linearised
     one-step map of controller plus plant agrees with gains.sampled_loop, per axis, to 1e-9."""
     G = attitude_gains(**TABLE1, conversion=conversion)
@@ -200,7 +200,7 @@ def test_sampled_loop_spectral_radius(conversion, h, stable):
 
 @pytest.mark.parametrize("axis", [0, 1, 2])
 def test_paper_conversion_80_matches_K2_K3_but_not_K1(axis):
-    """(80) as printed reproduces K2 and K3 of the printed (79), not K1 (ERRATA.md); both
+    """(80) as printed reproduces K2 and K3 of the printed (79), not K1 (docs/ERRATA.md); both
     closed loops are stable (continuous time)."""
     Acl, K = _lqr_closed_loop(axis)
     k_w, k_q, k_i = convert_paper(*K)
@@ -354,7 +354,7 @@ def test_torque_61_gives_e_w_dot_equal_to_tau_n_62_in_the_closed_loop():
     so the backstepping coupling is active and w_d, w_d_dot are not zero): the torque (61),
     applied to the rigid body (5), makes e_w (58) change at tau_n (62). e_w_dot is taken by
     central differences of the rigid body and q_d integrated with scipy, w_d moving at w_d_dot."""
-    from closed_loop import fly
+    from tests.closed_loop import fly
     from quadfmu.controllers.position import SaturatedPositionController
     from quadfmu.controllers.reference import ReferenceGenerator
     att = BacksteppingAttitudeController(k1=0.02)

@@ -25,20 +25,20 @@ from quadfmu.fmus import build, loader
 from quadfmu import cli
 from quadfmu.interop import hostenv
 from quadfmu.orchestrator import run_scenario
+from tests.conftest import require_tool
+from tests.c_host.c_host_plan import write_plan, write_single_plan
+
+pytestmark = pytest.mark.interop
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 LEMNISCATE = ROOT / "scenarios" / "lemniscate.toml"
 CLEAN = {"PATH": "/usr/bin:/bin"}
 BASELINES = ("QuadPositionNested", "QuadPositionComponentwise", "QuadPositionComponentwiseRobust")
-sys.path.insert(0, str(HERE / "c_host"))
-from c_host_plan import write_plan, write_single_plan  # noqa: E402
 
 
 def _compile(tmp_path_factory, source, name):
-    gcc = shutil.which("gcc")
-    if gcc is None:
-        pytest.skip("gcc is not installed")
+    gcc = require_tool("gcc", "apt-get install gcc")
     import fmpy
     include = Path(fmpy.__file__).parent / "c-code"
     assert (include / "fmi2Functions.h").is_file()
@@ -61,8 +61,9 @@ def probe(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def fmus():
-    paths = build.ensure_built()
+def loaded_fmus(quad_fmus):
+    """The project's FMUs, which a C host can load only with quadfmu's loader inside."""
+    paths = quad_fmus
     missing = [n for n, p in paths.items() if not loader.installed(p)]
     if missing:
         pytest.skip(f"the FMUs were built without quadfmu's loader (no C compiler): {', '.join(missing)}")
@@ -79,19 +80,19 @@ def _load_csv(path):
 
 
 @pytest.fixture(scope="module")
-def fmpy_runs(fmus):
+def fmpy_runs(loaded_fmus):
     out = {}
     for algorithm in ("gauss-seidel", "jacobi"):
-        ref = run_scenario(LEMNISCATE, resolver=fmus, algorithm=algorithm, plots=False)
+        ref = run_scenario(LEMNISCATE, resolver=loaded_fmus, algorithm=algorithm, plots=False)
         assert ref.status == "completed", ref.message
         out[algorithm] = ref
     return out
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-def test_c_host_in_a_clean_environment_reproduces_fmpy_over_the_whole_run(host, fmus, fmpy_runs, algorithm,
+def test_c_host_in_a_clean_environment_reproduces_fmpy_over_the_whole_run(host, loaded_fmus, fmpy_runs, algorithm,
                                                                           tmp_path):
-    names = write_plan(LEMNISCATE, fmus, algorithm, tmp_path / "plan.txt", tmp_path / "unzip")
+    names = write_plan(LEMNISCATE, loaded_fmus, algorithm, tmp_path / "plan.txt", tmp_path / "unzip")
     p = run_host(host, tmp_path / "plan.txt", tmp_path / "out.csv", CLEAN)
     assert p.returncode == 0, p.stderr[-2000:]
     header = (tmp_path / "out.csv").read_text().split("\n", 1)[0].split(",")
@@ -107,9 +108,9 @@ def test_c_host_in_a_clean_environment_reproduces_fmpy_over_the_whole_run(host, 
         f"largest difference {diff.max():.3g} in {names[worst]}"
 
 
-def test_full_lemniscate_exits_0_every_time(host, fmus, tmp_path):
+def test_full_lemniscate_exits_0_every_time(host, loaded_fmus, tmp_path):
     """Two more whole flights (the test above flies two): exit code 0, nothing on stderr."""
-    write_plan(LEMNISCATE, fmus, "gauss-seidel", tmp_path / "plan.txt", tmp_path / "unzip")
+    write_plan(LEMNISCATE, loaded_fmus, "gauss-seidel", tmp_path / "plan.txt", tmp_path / "unzip")
     codes = []
     for _ in range(2):
         p = run_host(host, tmp_path / "plan.txt", tmp_path / "out.csv", CLEAN)
@@ -119,9 +120,9 @@ def test_full_lemniscate_exits_0_every_time(host, fmus, tmp_path):
 
 
 @pytest.mark.parametrize("name", list(build.SLAVES))
-def test_each_fmu_alone_exits_0_every_time(host, fmus, name, tmp_path):
+def test_each_fmu_alone_exits_0_every_time(host, loaded_fmus, name, tmp_path):
     """Each FMU alone in the process, start values as inputs, 100 steps, three times."""
-    names = write_single_plan(fmus[name], tmp_path / "plan.txt", tmp_path / "unzip", 100)
+    names = write_single_plan(loaded_fmus[name], tmp_path / "plan.txt", tmp_path / "unzip", 100)
     for _ in range(3):
         p = run_host(host, tmp_path / "plan.txt", tmp_path / "out.csv", CLEAN, timeout=60)
         assert p.returncode == 0, p.stderr[-2000:]
@@ -129,13 +130,13 @@ def test_each_fmu_alone_exits_0_every_time(host, fmus, name, tmp_path):
         assert data.shape == (101, len(names) + 1) and np.isfinite(data).all()
 
 
-def test_all_seven_fmus_in_one_process_exit_0_every_time(host, fmus, fmpy_runs, tmp_path):
+def test_all_seven_fmus_in_one_process_exit_0_every_time(host, loaded_fmus, fmpy_runs, tmp_path):
     """The lemniscate's four FMUs plus the three baseline position controllers, which get the
     same inputs and events as ours, for 15 s, five times: exit 0; the lemniscate's signals are
     fmpy's bit for bit, and each baseline computes the same position error e_p from the same
     inputs as ours."""
-    followers = {n: fmus[n] for n in BASELINES}
-    names = write_plan(LEMNISCATE, fmus, "gauss-seidel", tmp_path / "plan.txt", tmp_path / "unzip",
+    followers = {n: loaded_fmus[n] for n in BASELINES}
+    names = write_plan(LEMNISCATE, loaded_fmus, "gauss-seidel", tmp_path / "plan.txt", tmp_path / "unzip",
                        n_steps=1500, followers=followers)
     ref = fmpy_runs["gauss-seidel"]
     own = len(ref.names)
@@ -152,14 +153,12 @@ def test_all_seven_fmus_in_one_process_exit_0_every_time(host, fmus, fmpy_runs, 
         assert np.isfinite(data[:, [col[n] for n in names if n.startswith(b)]]).all()
 
 
-def test_valgrind_finds_no_memory_error_up_to_exit(host, fmus, tmp_path):
+def test_valgrind_finds_no_memory_error_up_to_exit(host, loaded_fmus, tmp_path):
     """All seven FMUs for 5 steps under valgrind memcheck, exit included (pythonfmu's library
     alone reads freed memory in its exit-time destructor; the loader orders it)."""
-    valgrind = shutil.which("valgrind")
-    if valgrind is None:
-        pytest.skip("valgrind is not installed")
-    followers = {n: fmus[n] for n in BASELINES}
-    write_plan(LEMNISCATE, fmus, "gauss-seidel", tmp_path / "plan.txt", tmp_path / "unzip", n_steps=5,
+    valgrind = require_tool("valgrind", "apt-get install valgrind")
+    followers = {n: loaded_fmus[n] for n in BASELINES}
+    write_plan(LEMNISCATE, loaded_fmus, "gauss-seidel", tmp_path / "plan.txt", tmp_path / "unzip", n_steps=5,
                followers=followers)
     p = subprocess.run([valgrind, "--error-exitcode=99", "--error-limit=no", str(host), str(tmp_path / "plan.txt"),
                         str(tmp_path / "out.csv")], env=CLEAN, capture_output=True, text=True, timeout=300)
@@ -192,7 +191,7 @@ def _bare_python():
     return None
 
 
-def test_c_host_flies_the_lemniscate_with_a_python_without_numpy_scipy_pythonfmu(host, fmus, fmpy_runs,
+def test_c_host_flies_the_lemniscate_with_a_python_without_numpy_scipy_pythonfmu(host, loaded_fmus, fmpy_runs,
                                                                                 tmp_path):
     """QUADFMU_PYTHON points the loader to a Python that has none of those packages: the FMUs
     need only the standard library and what they bundle. The process loads that libpython
@@ -202,7 +201,7 @@ def test_c_host_flies_the_lemniscate_with_a_python_without_numpy_scipy_pythonfmu
     if bare is None:
         pytest.skip("no CPython >= 3.10 without numpy, scipy and pythonfmu was found (pyenv or this base)")
     prefix, lib = bare
-    names = write_plan(LEMNISCATE, fmus, "gauss-seidel", tmp_path / "plan.txt", tmp_path / "unzip")
+    names = write_plan(LEMNISCATE, loaded_fmus, "gauss-seidel", tmp_path / "plan.txt", tmp_path / "unzip")
     env = dict(CLEAN, QUADFMU_PYTHON=str(prefix), LD_DEBUG="files")
     p = run_host(host, tmp_path / "plan.txt", tmp_path / "out.csv", env)
     assert p.returncode == 0, p.stderr[-2000:]
@@ -222,13 +221,13 @@ def test_c_host_flies_the_lemniscate_with_a_python_without_numpy_scipy_pythonfmu
         assert rel <= 1e-9
 
 
-def test_the_loader_exports_every_fmi2_function_and_answers_without_python(probe, fmus, tmp_path):
+def test_the_loader_exports_every_fmi2_function_and_answers_without_python(probe, loaded_fmus, tmp_path):
     """All 34 FMI 2.0 co-simulation functions are exported; fmi2GetVersion and
     fmi2GetTypesPlatform answer before any instance exists; with QUADFMU_PYTHON pointing
     nowhere, fmi2Instantiate returns NULL and logs one message naming the variable, and the
     host goes on (exit 0)."""
     import zipfile
-    for name, path in fmus.items():
+    for name, path in loaded_fmus.items():
         d = tmp_path / name
         with zipfile.ZipFile(path) as zf:
             zf.extractall(d)
@@ -296,13 +295,16 @@ def test_host_env_preload_settings_start_this_python(tmp_path):
     assert p.stdout.strip() == sys.base_prefix
 
 
-TOOLS = ROOT.parent / "shared" / "tools"
+#: the independent checkers FMUComplianceChecker (fmuCheck.linux64) and Reference-FMUs' fmusim,
+#: prebuilt; not project dependencies
+TOOLS = Path(os.environ.get("QUADFMU_TOOLS", ROOT.parent / "shared" / "tools"))
 
 
 def _tool(name):
     exe = TOOLS / name
     if not exe.is_file():
-        pytest.skip(f"{name} is not in {TOOLS} (an independent checker, not a project dependency)")
+        pytest.skip(f"{name} is not in {TOOLS}: build FMUComplianceChecker and Reference-FMUs' fmusim "
+                    f"and set QUADFMU_TOOLS to their folder")
     p = subprocess.run([str(exe), "-h"] if name == "fmuCheck.linux64" else [str(exe), "--help"], env=CLEAN,
                        capture_output=True, text=True)
     if "error while loading shared libraries" in p.stderr:
@@ -311,19 +313,19 @@ def _tool(name):
 
 
 @pytest.mark.parametrize("name", list(build.SLAVES))
-def test_independent_checkers_run_each_fmu_in_a_clean_environment_and_agree(fmus, name, tmp_path):
+def test_independent_checkers_run_each_fmu_in_a_clean_environment_and_agree(loaded_fmus, name, tmp_path):
     """FMUComplianceChecker (FMI Library) and fmusim (Reference-FMUs), both started with
     env -i: exit code 0, no warning or error from the checker, and the same outputs
     (inputs at their start values, 2 s at 10 ms)."""
     fmucheck, fmusim = _tool("fmuCheck.linux64"), _tool("fmusim")
     p = subprocess.run([str(fmucheck), "-h", "0.01", "-s", "2", "-o", str(tmp_path / "fc.csv"), "-e",
-                        str(tmp_path / "fc.log"), str(fmus[name])], env=CLEAN, capture_output=True, text=True,
+                        str(tmp_path / "fc.log"), str(loaded_fmus[name])], env=CLEAN, capture_output=True, text=True,
                        timeout=120)
     log = (tmp_path / "fc.log").read_text(errors="replace")
     assert p.returncode == 0, log[-2000:]
     assert "\t0 Warning(s)" in log and "\t0 Error(s)" in log, log[-500:]
     q = subprocess.run([str(fmusim), "--interface-type", "cs", "--stop-time", "2", "--output-interval", "0.01",
-                        "--output-file", str(tmp_path / "fs.csv"), str(fmus[name])], env=CLEAN,
+                        "--output-file", str(tmp_path / "fs.csv"), str(loaded_fmus[name])], env=CLEAN,
                        capture_output=True, text=True, timeout=120)
     assert q.returncode == 0, q.stderr[-2000:]
     a = np.genfromtxt(tmp_path / "fc.csv", delimiter=",", names=True)

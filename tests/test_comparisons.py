@@ -11,6 +11,8 @@ from quadfmu.controllers.gains import position_gains
 from quadfmu.fmus.build import slave_classes
 from quadfmu.orchestrator import load_scenario, run_scenario
 
+pytestmark = pytest.mark.slow
+
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
 NAMES = ("step-2-2-2", "step-5-0-0", "step-0-5-5", "bias-diagonal", "bias-xz")
 

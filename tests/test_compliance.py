@@ -14,9 +14,11 @@ from pathlib import Path
 
 import pytest
 
-from quadfmu.fmus import build, loader
+from quadfmu.fmus import build
 from quadfmu import cli
 from quadfmu.interop import compliance as check
+
+pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[1]
 LEMNISCATE = ROOT / "scenarios" / "lemniscate.toml"
@@ -27,13 +29,13 @@ STEPS = 1500          # 15 s: take-off, position control and the start of the le
 
 
 @pytest.fixture(scope="session")
-def built():
-    return build.ensure_built()
+def built(quad_fmus):
+    return quad_fmus
 
 
 @pytest.fixture(scope="session")
 def results(built):
-    fmus = {name: path for name, path in built.items()}
+    fmus = dict(built)
     stimuli = check.stimuli_for_scenario({k: Path(v) for k, v in fmus.items()}, LEMNISCATE, None, STEPS,
                                          lambda: fmus)
     res = check.run_checks(fmus, check.CHECKS, stimuli, n_steps=STEPS)
@@ -64,145 +66,8 @@ def test_lemniscate_stimuli_reach_every_fmu(results):
 
 # --------------------------------------------------------------------------- defect FMUs
 
-_COMMON = '''
-import math
-from pythonfmu import Fmi2Slave
-from pythonfmu.enums import Fmi2Causality, Fmi2Variability, Fmi2Initial, Fmi2Status
-from pythonfmu.variables import Real
-
-
-class {cls}(Fmi2Slave):
-    description = "compliance-check fixture"
-    author = "tests"
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.k = 1.0
-        self.u = 0.0
-        self.y = 0.0
-        self.x = 0.0
-        self.ready = False
-        self.error = None
-        self.register_variable(Real("k", causality=Fmi2Causality.parameter,
-                                    variability=Fmi2Variability.fixed, start=1.0))
-        self.register_variable(Real("u", causality=Fmi2Causality.input, start=0.0))
-        self.register_variable(Real("y", causality=Fmi2Causality.output, initial=Fmi2Initial.exact,
-                                    start=0.0))
-        self.register_variable(Real("x", causality=Fmi2Causality.output, initial=Fmi2Initial.exact,
-                                    start=0.0))
-{body}
-'''
-
-GOOD = '''
-    def exit_initialization_mode(self):
-        self.error = None if math.isfinite(self.k) else f"invalid parameter k = {self.k}"
-        if self.error:
-            self.log(self.error, Fmi2Status.error)
-        self.ready = True
-
-    def do_step(self, t, h):
-        if self.error or not self.ready:
-            self.log(self.error or "doStep before initialization", Fmi2Status.error)
-            return False
-        if not (math.isfinite(self.u) and math.isfinite(h) and h > 0):
-            self.log(f"non-finite input u = {self.u} or step {h}", Fmi2Status.error)
-            return False
-        x = self.x + h * self.k * self.u          # the integrator is a registered variable
-        if not math.isfinite(x):
-            self.log("the integrator overflowed", Fmi2Status.error)
-            return False
-        self.x = x
-        self.y = self.x
-        return True
-'''
-
-DEFECTS = {
-    # state kept in an attribute that FMU states do not save
-    "QfxLeakyState": '''
-    def exit_initialization_mode(self):
-        self.acc = 0.0
-
-    def do_step(self, t, h):
-        if not math.isfinite(self.u):
-            self.log("non-finite input", Fmi2Status.error)
-            return False
-        self.acc = getattr(self, "acc", 0.0) + h * self.u
-        self.y = self.x = self.acc
-        return True
-''',
-    # a module-level counter shared by all instances and surviving fmi2Reset
-    "QfxGlobal": '''
-    def do_step(self, t, h):
-        if not math.isfinite(self.u):
-            self.log("non-finite input", Fmi2Status.error)
-            return False
-        _COUNT[0] += 1
-        self.x += h * self.u
-        self.y = self.x + 1e-3 * _COUNT[0]
-        return True
-
-
-_COUNT = [0]
-''',
-    # NaN inputs pass through silently
-    "QfxNanThrough": '''
-    def do_step(self, t, h):
-        self.x += h * self.u
-        self.y = self.u
-        return True
-''',
-    # an invalid parameter raises out of the slave: fmi2Fatal
-    "QfxRaising": '''
-    def exit_initialization_mode(self):
-        if not math.isfinite(self.k):
-            raise ValueError("k must be finite")
-
-    def do_step(self, t, h):
-        if not math.isfinite(self.u):
-            self.log("non-finite input", Fmi2Status.error)
-            return False
-        self.x += h * self.k * self.u
-        self.y = self.x
-        return True
-''',
-    # doStep before initialization crashes the process
-    "QfxCrash": '''
-    def exit_initialization_mode(self):
-        self.ready = True
-
-    def do_step(self, t, h):
-        if not self.ready:
-            import os, signal
-            os.kill(os.getpid(), signal.SIGSEGV)
-        self.x += h * self.u
-        self.y = self.x
-        return True
-''',
-    # a long step never returns
-    "QfxHang": '''
-    def do_step(self, t, h):
-        while h > 0.5:
-            pass
-        self.x += h * self.u
-        self.y = self.x
-        return True
-''',
-}
-
-
-def _build_fixture(name: str, body: str, out: Path, loader_so: Path | None) -> Path:
-    """Built as the project's FMUs are: pythonfmu, then quadfmu's loader as the Linux binary
-    (without it pythonfmu's library corrupts the heap at exit; see fmus/loader)."""
-    from pythonfmu.builder import FmuBuilder
-
-    src = out / "src" / f"{name.lower()}_slave.py"
-    src.parent.mkdir(parents=True, exist_ok=True)
-    src.write_text(_COMMON.replace("{cls}", name).replace("{body}", body))
-    path = FmuBuilder.build_FMU(src, dest=out / f"{name}.fmu", canGetAndSetFMUstate=True,
-                                canSerializeFMUstate=True)
-    if loader_so is not None:
-        loader.install(Path(path), loader_so, loader.python_record())
-    return Path(path)
+# The defect FMUs are the qfx_* scripts of tests/fixture_fmus: QfxGood is well made, and each
+# other one has the one defect its docstring names.
 
 
 def _break_model_description(src: Path, dst: Path) -> Path:
@@ -222,15 +87,9 @@ def _break_model_description(src: Path, dst: Path) -> Path:
 
 
 @pytest.fixture(scope="session")
-def fixtures(tmp_path_factory):
+def fixtures(compliance_fmus, tmp_path_factory):
+    fmus = dict(compliance_fmus)
     out = tmp_path_factory.mktemp("compliance-fixtures")
-    try:
-        loader_so = loader.build(out / "fmi2_loader.so")
-    except loader.LoaderUnavailable:
-        loader_so = None
-    fmus = {"QfxGood": _build_fixture("QfxGood", GOOD, out, loader_so)}
-    for name, body in DEFECTS.items():
-        fmus[name] = _build_fixture(name, body, out, loader_so)
     fmus["QfxBadXml"] = _break_model_description(fmus["QfxGood"], out / "QfxBadXml.fmu")
     return fmus
 

@@ -22,9 +22,9 @@ FORBIDDEN = {"numpy", "scipy"}
 
 
 @pytest.fixture(scope="module")
-def unpacked(tmp_path_factory):
+def unpacked(quad_fmus, tmp_path_factory):
     out = {}
-    for name, path in build.ensure_built().items():
+    for name, path in quad_fmus.items():
         d = tmp_path_factory.mktemp(name)
         with zipfile.ZipFile(path) as zf:
             zf.extractall(d)

@@ -3,13 +3,15 @@ sequences): repeated ``quadfmu run`` of a scenario with variants gives its true 
 every time, and the compliance fuzz over the seven FMUs finds no crash and exits cleanly."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
+import pytest
 
-from tests import soak  # noqa: E402
+from tests import soak
+
+pytestmark = pytest.mark.slow
+
+HERE = Path(__file__).resolve().parent
 
 
 def test_repeated_runs_of_a_scenario_with_variants_give_their_true_exit_code():

@@ -81,7 +81,7 @@ def test_attitude_lqr_is_exact_where_it_and_scipy_part():
 
 
 def test_lqr_78_table1_gains():
-    """The values ERRATA.md lists (checked there with scipy)."""
+    """The values docs/ERRATA.md lists (checked there with scipy)."""
     K1, K2, K3 = attitude_lqr((1e-2,) * 3, (5.5,) * 3, (1.0,) * 3, (1e-4, 1e-4, 8e-4))
     assert K1 == pytest.approx((306.87, 306.87, 108.77), abs=0.01)
     assert K2 == pytest.approx((235.17, 235.17, 83.569), abs=0.01)
@@ -189,7 +189,7 @@ def test_exact_conversion_solves_the_implemented_loop_for_perturbed_weights():
 
 
 def test_table1_exact_gains_and_the_printed_79_cubic():
-    """ERRATA.md (79): roll 234.52, 1.302, 0.4264 and yaw 82.92, 1.2945, 0.4264 solve the
+    """docs/ERRATA.md (79): roll 234.52, 1.302, 0.4264 and yaw 82.92, 1.2945, 0.4264 solve the
     implemented loop; the cubic of the printed (79) gives 233.87, 1.306, 0.4276 for roll."""
     K1, K2, K3 = attitude_lqr((1e-2,) * 3, (5.5,) * 3, (1.0,) * 3, (1e-4, 1e-4, 8e-4))
     # to the digits printed there

@@ -25,20 +25,12 @@ from quadfmu.orchestrator import load_scenario, run_scenario
 from quadfmu.plant.dynamics import QuadrotorPlant
 from quadfmu.plant.kinematics import q_axis_angle, qnormalize
 
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
 FEEDTHROUGH = {"QuadPositionController", "QuadAttitudeController", "QuadPositionNested",
                "QuadPositionComponentwise", "QuadPositionComponentwiseRobust"}
-
-
-@pytest.fixture(scope="module")
-def fmus():
-    return build.ensure_built()
-
-
-@pytest.fixture(scope="module")
-def classes():
-    return build.slave_classes()
 
 
 def _instance(path: Path, tmp_path: Path, name: str) -> tuple[FMU2Slave, dict]:
@@ -51,8 +43,8 @@ def _instance(path: Path, tmp_path: Path, name: str) -> tuple[FMU2Slave, dict]:
 
 
 @pytest.mark.parametrize("model", sorted(build.SLAVES))
-def test_model_description_declares_how_initial_values_are_computed(fmus, model):
-    md = read_model_description(str(fmus[model]))
+def test_model_description_declares_how_initial_values_are_computed(quad_fmus, model):
+    md = read_model_description(str(quad_fmus[model]))
     outputs = [v for v in md.modelVariables if v.causality == "output"]
     assert all(v.initial == "calculated" and v.start is None for v in outputs)
     unknowns = md.initialUnknowns
@@ -67,10 +59,10 @@ def test_model_description_declares_how_initial_values_are_computed(fmus, model)
             assert deps == params
 
 
-def test_position_outputs_follow_the_inputs_set_in_initialization_mode(fmus, tmp_path):
+def test_position_outputs_follow_the_inputs_set_in_initialization_mode(quad_fmus, tmp_path):
     """Probe: set inputs in initialization mode, get the outputs, set others, get again;
     each answer equals the pure model's command for those inputs, computed independently."""
-    fmu, vr = _instance(fmus["QuadPositionController"], tmp_path, "position")
+    fmu, vr = _instance(quad_fmus["QuadPositionController"], tmp_path, "position")
     model = SaturatedPositionController()
     rng = np.random.default_rng(3)
     outs = ["T", "q_d_1", "q_d_2", "q_d_3", "q_d_4", "w_d_x", "w_d_y", "w_d_z", "u_sat_x", "k_min", "e_p_z"]
@@ -99,8 +91,8 @@ def test_position_outputs_follow_the_inputs_set_in_initialization_mode(fmus, tmp
     fmu.freeInstance()
 
 
-def test_attitude_outputs_follow_the_inputs_set_in_initialization_mode(fmus, tmp_path):
-    fmu, vr = _instance(fmus["QuadAttitudeController"], tmp_path, "attitude")
+def test_attitude_outputs_follow_the_inputs_set_in_initialization_mode(quad_fmus, tmp_path):
+    fmu, vr = _instance(quad_fmus["QuadAttitudeController"], tmp_path, "attitude")
     model = BacksteppingAttitudeController()
     fmu.enterInitializationMode()
     fmu.setBoolean([vr["enable"]], [True])
@@ -119,11 +111,11 @@ def test_attitude_outputs_follow_the_inputs_set_in_initialization_mode(fmus, tmp
 
 
 @pytest.mark.parametrize("scenario,variant", [("step-2-2-2", "ours"), ("bias-xz", "ours")])
-def test_every_row_is_one_instant(classes, scenario, variant):
+def test_every_row_is_one_instant(quad_classes, scenario, variant):
     """Row k holds the plant at t_k and the command computed from it at t_k: the controller's
     position error is the plant's position minus the reference of the same row, and the
     plant's next row is the plant stepped from this row with this row's command."""
-    run = run_scenario(SCENARIOS / f"{scenario}.toml", resolver=classes, in_process=True,
+    run = run_scenario(SCENARIOS / f"{scenario}.toml", resolver=quad_classes, in_process=True,
                        variants=[variant], plots=False).variants[variant]
     assert run.status == "completed", run.message
     s = run.signal
@@ -146,8 +138,8 @@ def test_every_row_is_one_instant(classes, scenario, variant):
 
 
 @pytest.mark.parametrize("scenario", ["lemniscate", "lemniscate-jacobi"])
-def test_rows_are_one_instant_in_both_algorithms(classes, scenario):
-    run = run_scenario(SCENARIOS / f"{scenario}.toml", resolver=classes, in_process=True, plots=False)
+def test_rows_are_one_instant_in_both_algorithms(quad_classes, scenario):
+    run = run_scenario(SCENARIOS / f"{scenario}.toml", resolver=quad_classes, in_process=True, plots=False)
     assert run.status == "completed", run.message
     for ax in "xyz":
         e = run.signal(f"position.e_p_{ax}")
@@ -156,10 +148,10 @@ def test_rows_are_one_instant_in_both_algorithms(classes, scenario):
     assert np.isfinite(run.values[-1]).all()
 
 
-def test_armed_start_at_yaw_200_deg_takes_the_short_way(fmus):
+def test_armed_start_at_yaw_200_deg_takes_the_short_way(quad_fmus):
     """The sign latch (65) is taken at the first sample, from the q_d the position controller
     sends then: a start at yaw 201 deg with psi_d = 200 deg does not spin."""
-    run = run_scenario(SCENARIOS / "armed-yaw-200.toml", resolver=fmus, plots=False)
+    run = run_scenario(SCENARIOS / "armed-yaw-200.toml", resolver=quad_fmus, plots=False)
     assert run.status == "completed", run.message
     assert run.passed, [(c.name, c.value) for c in run.criteria if not c.passed]
     assert np.max(np.abs(run.signal("plant.w_z"))) < 1.0

@@ -1,6 +1,7 @@
 """End to end: the paper's lemniscate through the four FMUs, and the FMU interface contract."""
 import json
 import subprocess
+import textwrap
 import sys
 from pathlib import Path
 
@@ -10,18 +11,21 @@ import pytest
 from quadfmu.fmus import build, interface
 from quadfmu.orchestrator import run_scenario
 
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parent.parent
 LEMNISCATE = ROOT / "scenarios" / "lemniscate.toml"
 
 
 @pytest.fixture(scope="session")
-def fmus(tmp_path_factory):
+def fresh_fmus(tmp_path_factory):
+    """The FMUs built from scratch into an empty cache: the build is part of what is tested."""
     return build.ensure_built(tmp_path_factory.mktemp("fmu-cache"))
 
 
 @pytest.fixture(scope="session")
-def fmi_run(fmus):
-    return run_scenario(LEMNISCATE, resolver=fmus, plots=False)
+def fmi_run(fresh_fmus):
+    return run_scenario(LEMNISCATE, resolver=fresh_fmus, plots=False)
 
 
 @pytest.fixture(scope="session")
@@ -113,18 +117,22 @@ def _cli(*args, cwd=ROOT):
                           capture_output=True, text=True, timeout=300)
 
 
-@pytest.mark.parametrize("edit, name", [("m = 0.55, g = 9.81, T_max = 6.5", "'m'"),
-                                        ("J_xx = 2.2e-3, J_yy", "'J' (J_xx, J_yy, J_zz, J_xy, J_xz, J_yz)"),
-                                        ("q1 = 93.0", "'q1'"), ("eps1 = 0.8", "'eps1'"),
-                                        ("T_max = 6.5", "'T_max'")])
-def test_physically_invalid_parameters_are_refused_by_name(tmp_path, edit, name):
-    bad = {"m = 0.55, g = 9.81, T_max = 6.5": "m = -0.55, g = 9.81, T_max = 6.5",
-           "J_xx = 2.2e-3, J_yy": "J_xx = -2.2e-3, J_yy",
-           "q1 = 93.0": "q1 = -93.0", "eps1 = 0.8": "eps1 = 1.5", "T_max = 6.5": "T_max = 5.0"}[edit]
-    text = LEMNISCATE.read_text()
-    assert edit in text
-    scenario = tmp_path / "bad.toml"
-    scenario.write_text(text.replace(edit, bad, 1))
+def _extending(tmp_path, text: str):
+    """A scenario file that flies the lemniscate with the changes in ``text``."""
+    scenario = tmp_path / "changed.toml"
+    scenario.write_text(f"extends = {str(LEMNISCATE)!r}\n" + text)
+    return scenario
+
+
+@pytest.mark.parametrize("fmu, parameters, name", [
+    ("position", "m = -0.55", "'m'"),
+    ("attitude", "J_xx = -2.2e-3", "'J' (J_xx, J_yy, J_zz, J_xy, J_xz, J_yz)"),
+    ("position", "q1 = -93.0", "'q1'"),
+    ("position", "eps1 = 1.5", "'eps1'"),
+    ("position", "T_max = 5.0", "'T_max'"),
+])
+def test_physically_invalid_parameters_are_refused_by_name(tmp_path, fmu, parameters, name):
+    scenario = _extending(tmp_path, f"[fmus.{fmu}]\nparameters = {{ {parameters} }}\n")
     r = _cli("run", str(scenario), "--out", str(tmp_path / "out"))
     assert r.returncode == 2, r.stdout + r.stderr
     assert "Traceback" not in r.stderr
@@ -133,10 +141,16 @@ def test_physically_invalid_parameters_are_refused_by_name(tmp_path, edit, name)
 
 
 def test_a_diverging_run_stops_says_when_and_keeps_its_results(tmp_path):
-    """Without the position controller taking over, the open-loop climb leaves the 1 km guard."""
-    text = LEMNISCATE.read_text().replace("max_abs = 1000.0", "max_abs = 3.0")
-    scenario = tmp_path / "climb.toml"
-    scenario.write_text(text.replace('set = { "position.mode" = 2 }', 'set = { "position.mode" = 1 }'))
+    """Without the position controller taking over (no event at 6 s), the open-loop climb
+    leaves a 3 m guard."""
+    scenario = _extending(tmp_path, textwrap.dedent("""
+        [abort]
+        max_abs = 3.0
+
+        [[events]]
+        time = 4.5
+        set = { "position.mode" = 1, "attitude.enable" = true }
+        """))
     r = _cli("run", str(scenario), "--out", str(tmp_path / "out"))
     assert r.returncode == 1
     assert "diverged" in (r.stdout + r.stderr)

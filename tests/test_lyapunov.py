@@ -2,7 +2,7 @@
 increases, and its derivative is (74).
 
 V3 and (74) are evaluated from their definitions (quadfmu.report.lyapunov, numpy and scipy,
-from the paper and ERRATA.md), with the controllers supplying only their states and the
+from the paper and docs/ERRATA.md), with the controllers supplying only their states and the
 signals they exchange. Two derivatives are compared with (74):
 
 * along the sampled flight, (V3_{k+1} - V3_k) / h against the mean of (74) at both ends
@@ -15,7 +15,7 @@ The position law's w_d_dot needs the vehicle's angular acceleration, which the t
 to determines; the loops here solve that algebraic loop exactly (ClosedLoop.exact_w_dot), as
 Theorem 4 assumes. K_Delta must be the gradient of V_s1 with respect to x_v (coupling =
 "full"); with (67) as printed (coupling = "paper") V3_dot differs from (74) by
--k1 k_v (M (a s1 - b x_v))^T R Delta (ERRATA.md on (67)), and the test shows the difference.
+-k1 k_v (M (a s1 - b x_v))^T R Delta (docs/ERRATA.md on (67)), and the test shows the difference.
 """
 import math
 

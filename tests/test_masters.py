@@ -14,11 +14,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadfmu.fmus import build
 from quadfmu.orchestrator import load_scenario, run_scenario
 from quadfmu.interop import masters
 
-import engines
+from tests import engines
+
+pytestmark = [pytest.mark.interop, pytest.mark.slow]
 
 ROOT = Path(__file__).resolve().parents[1]
 # The lemniscate system under Jacobi coupling: at the paper's 100 Hz (where that coupling makes
@@ -37,20 +38,15 @@ def need(engine: str) -> None:
 
 
 @pytest.fixture(scope="module")
-def fmus():
-    return build.ensure_built()
-
-
-@pytest.fixture(scope="module")
-def jacobi(fmus, scenario_path):
-    r = run_scenario(scenario_path, resolver=fmus, algorithm="jacobi", plots=False)
+def jacobi(quad_fmus, scenario_path):
+    r = run_scenario(scenario_path, resolver=quad_fmus, algorithm="jacobi", plots=False)
     assert r.status == "completed", r.message
     return r
 
 
 @pytest.fixture(scope="module")
-def spec(fmus, jacobi, scenario_path):
-    return masters.system_from_scenario(scenario_path, fmus, record=jacobi.names)
+def spec(quad_fmus, jacobi, scenario_path):
+    return masters.system_from_scenario(scenario_path, quad_fmus, record=jacobi.names)
 
 
 @pytest.fixture(scope="module")
@@ -63,14 +59,14 @@ def engine_runs(spec):
 
 
 @pytest.fixture(scope="module")
-def gauss_seidel(fmus, scenario_path):
-    return run_scenario(scenario_path, resolver=fmus, algorithm="gauss-seidel", plots=False)
+def gauss_seidel(quad_fmus, scenario_path):
+    return run_scenario(scenario_path, resolver=quad_fmus, algorithm="gauss-seidel", plots=False)
 
 
 @pytest.fixture(scope="module")
-def without_events(fmus, scenario_path):
+def without_events(quad_fmus, scenario_path):
     sc = dataclasses.replace(load_scenario(scenario_path), events=[])
-    return run_scenario(sc, resolver=fmus, algorithm="jacobi", plots=False)
+    return run_scenario(sc, resolver=quad_fmus, algorithm="jacobi", plots=False)
 
 
 def agreement_table(ref, run) -> list[masters.Agreement]:
@@ -137,14 +133,14 @@ def test_container_is_bit_identical_to_our_jacobi_run(engine_runs, jacobi):
     assert engine_runs["container"].values.tobytes() == jacobi.exchanged.tobytes()
 
 
-def test_container_sequential_mode_is_our_gauss_seidel(fmus):
+def test_container_sequential_mode_is_our_gauss_seidel(quad_fmus):
     """Sequential mode steps the FMUs one after another in the listed order: listed in our
     Gauss-Seidel order it reproduces our Gauss-Seidel run of the lemniscate (the scenario's
     own algorithm) bit for bit after the first row."""
     need("container")
-    gs = run_scenario(SCENARIOS[0], resolver=fmus, plots=False)
+    gs = run_scenario(SCENARIOS[0], resolver=quad_fmus, plots=False)
     assert gs.algorithm == "gauss-seidel" and gs.status == "completed"
-    spec = masters.system_from_scenario(SCENARIOS[0], fmus, record=gs.names, algorithm="gauss-seidel")
+    spec = masters.system_from_scenario(SCENARIOS[0], quad_fmus, record=gs.names, algorithm="gauss-seidel")
     assert spec.order == gs.order
     run = masters.run_container(spec, algorithm="gauss-seidel")
     assert run.values.shape == gs.exchanged.shape

@@ -8,23 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent / "orchestrator_fixtures"))
-from orch_fx_support import fixture_classes, fixture_fmus  # noqa: E402
-
-from quadfmu.orchestrator import ScenarioError, parse_scenario, run_scenario  # noqa: E402
-from quadfmu.orchestrator import prepare_system  # noqa: E402
+from quadfmu.orchestrator import ScenarioError, parse_scenario, run_scenario
+from quadfmu.orchestrator import prepare_system
 
 H = 0.01
-
-
-@pytest.fixture(scope="module")
-def fmus():
-    return fixture_fmus()
-
-
-@pytest.fixture(scope="module")
-def classes():
-    return fixture_classes()
 
 
 def scenario(fmu_table, connections=(), stop=1.0, step=H, algorithm="gauss-seidel", **extra):
@@ -50,11 +37,11 @@ def discrete_integral(u, x0, h):
 # --------------------------------------------------------------------------- exchange
 
 
-def test_source_to_integrator_reproduces_the_discrete_integral(fmus):
+def test_source_to_integrator_reproduces_the_discrete_integral(fx_fmus):
     sc = scenario({"src": {"fmu": "OrchFxSource", "parameters": {"amp": 2.0, "omega": 3.0}},
                    "int": {"fmu": "OrchFxIntegrator", "parameters": {"x0": 0.25}}},
                   [("src.y", "int.u")])
-    r = run_scenario(sc, resolver=fmus)
+    r = run_scenario(sc, resolver=fx_fmus)
     assert r.status == "completed", r.message
     assert r.steps == 100 and len(r.time) == 101
     y, x = r.signal("src.y"), r.signal("int.x")
@@ -66,21 +53,21 @@ def test_source_to_integrator_reproduces_the_discrete_integral(fmus):
     assert r.order == ["int", "src"]
 
 
-def test_jacobi_equals_gauss_seidel_without_feedthrough_edges(fmus):
+def test_jacobi_equals_gauss_seidel_without_feedthrough_edges(fx_fmus):
     conns = [("src.y", "int.u")]
     fm = {"src": "OrchFxSource", "int": "OrchFxIntegrator"}
-    gs = run_scenario(scenario(fm, conns), resolver=fmus)
-    ja = run_scenario(scenario(fm, conns, algorithm="jacobi"), resolver=fmus)
+    gs = run_scenario(scenario(fm, conns), resolver=fx_fmus)
+    ja = run_scenario(scenario(fm, conns, algorithm="jacobi"), resolver=fx_fmus)
     assert np.array_equal(gs.values, ja.values)
 
 
-def test_jacobi_delays_a_feedthrough_edge_by_one_step(fmus):
+def test_jacobi_delays_a_feedthrough_edge_by_one_step(fx_fmus):
     fm = {"src": "OrchFxSource",
           "g1": {"fmu": "OrchFxGain", "parameters": {"k": 3.0}},
           "g2": {"fmu": "OrchFxGain", "parameters": {"k": -0.5}}}
     conns = [("src.y", "g1.u"), ("g1.y", "g2.u")]
-    gs = run_scenario(scenario(fm, conns), resolver=fmus)
-    ja = run_scenario(scenario(fm, conns, algorithm="jacobi"), resolver=fmus)
+    gs = run_scenario(scenario(fm, conns), resolver=fx_fmus)
+    ja = run_scenario(scenario(fm, conns, algorithm="jacobi"), resolver=fx_fmus)
     # g1 samples src before src advances; g2 reads g1's fresh output; ties keep file order
     assert gs.order == ["g1", "src", "g2"]
     for r in (gs, ja):
@@ -95,10 +82,10 @@ def test_jacobi_delays_a_feedthrough_edge_by_one_step(fmus):
     assert not np.array_equal(gs.signal("g2.y"), ja.signal("g2.y"))
 
 
-def test_feedback_through_a_state_output_is_ordered(fmus):
+def test_feedback_through_a_state_output_is_ordered(fx_fmus):
     fm = {"g": {"fmu": "OrchFxGain", "parameters": {"k": -2.0}},
           "int": {"fmu": "OrchFxIntegrator", "parameters": {"x0": 1.0}}}
-    r = run_scenario(scenario(fm, [("int.x", "g.u"), ("g.y", "int.u")]), resolver=fmus)
+    r = run_scenario(scenario(fm, [("int.x", "g.u"), ("g.y", "int.u")]), resolver=fx_fmus)
     assert r.status == "completed"
     assert r.order == ["g", "int"]
     x = [1.0]
@@ -107,34 +94,34 @@ def test_feedback_through_a_state_output_is_ordered(fmus):
     assert np.array_equal(r.signal("int.x"), np.array(x))
 
 
-def test_algebraic_loop_of_two_feedthrough_gains_is_refused(fmus):
+def test_algebraic_loop_of_two_feedthrough_gains_is_refused(fx_fmus):
     fm = {"a": "OrchFxGain", "b": "OrchFxGain"}
     sc = scenario(fm, [("a.y", "b.u"), ("b.y", "a.u")])
     with pytest.raises(ScenarioError) as e:
-        prepare_system(sc, fmus)
+        prepare_system(sc, fx_fmus)
     msg = str(e.value)
     assert msg.startswith("t.toml: connections: algebraic loop a -> b -> a")
     assert "direct feedthrough" in msg and "\n" not in msg
     # Jacobi delays every connection by one step and can run the loop
-    r = run_scenario(sc, resolver=fmus, algorithm="jacobi")
+    r = run_scenario(sc, resolver=fx_fmus, algorithm="jacobi")
     assert r.status == "completed"
 
 
-def test_feedthrough_self_loop_is_refused(fmus):
+def test_feedthrough_self_loop_is_refused(fx_fmus):
     sc = scenario({"a": "OrchFxGain"}, [("a.y", "a.u")])
     with pytest.raises(ScenarioError, match=r"algebraic loop a -> a"):
-        prepare_system(sc, fmus)
+        prepare_system(sc, fx_fmus)
 
 
 # --------------------------------------------------------------------------- events and parameters
 
 
-def test_event_takes_effect_in_the_step_starting_at_its_time(fmus):
+def test_event_takes_effect_in_the_step_starting_at_its_time(fx_fmus):
     fm = {"src": {"fmu": "OrchFxSource", "parameters": {"offset": 1.0}},
           "g": {"fmu": "OrchFxGain", "parameters": {"k": 0.5}}}
     ev = [{"time": 0.5, "set": {"g.k": 2.0}},
           {"time": 0.703, "set": {"g": {"negate": True}}}]      # off grid: applies at 0.71
-    r = run_scenario(scenario(fm, [("src.y", "g.u")], events=ev), resolver=fmus)
+    r = run_scenario(scenario(fm, [("src.y", "g.u")], events=ev), resolver=fx_fmus)
     assert r.status == "completed"
     t, u, y = r.time, r.signal("src.y"), r.signal("g.y")
     k_of_step = np.where(t[:-1] < 0.5 - 1e-9, 0.5, 2.0)
@@ -145,10 +132,10 @@ def test_event_takes_effect_in_the_step_starting_at_its_time(fmus):
     assert y[i - 1] == 0.5 * u[i - 1] and y[i] == 2.0 * u[i]
 
 
-def test_typed_parameters_reach_the_fmu(fmus):
+def test_typed_parameters_reach_the_fmu(fx_fmus):
     fm = {"src": {"fmu": "OrchFxSource", "parameters": {"offset": 2.0, "amp": 0.0}},
           "g": {"fmu": "OrchFxGain", "parameters": {"k": 1.5, "scale_exp": 2, "label": "x"}}}
-    r = run_scenario(scenario(fm, [("src.y", "g.u")]), resolver=fmus)
+    r = run_scenario(scenario(fm, [("src.y", "g.u")]), resolver=fx_fmus)
     assert np.all(r.signal("g.y")[1:] == 1.5 * 100.0 * 2.0)
 
 
@@ -159,10 +146,10 @@ def test_typed_parameters_reach_the_fmu(fmus):
     ({"y": 1.0}, "fmus.g.parameters.y: 'g.y' is an output"),
     ({"kk": 1.0}, "fmus.g.parameters.kk: unknown variable 'g.kk' (did you mean 'k'?)"),
 ])
-def test_bad_parameters_are_reported_with_their_key(fmus, params, needle):
+def test_bad_parameters_are_reported_with_their_key(fx_fmus, params, needle):
     sc = scenario({"g": {"fmu": "OrchFxGain", "parameters": params}})
     with pytest.raises(ScenarioError) as e:
-        prepare_system(sc, fmus)
+        prepare_system(sc, fx_fmus)
     assert needle in str(e.value)
 
 
@@ -172,11 +159,11 @@ def test_bad_parameters_are_reported_with_their_key(fmus, params, needle):
     ({"g.y": 1.0}, "'g.y' is an output"),
     ({"g.k": True}, "'g.k' is Real: expected a number, got a boolean"),
 ])
-def test_bad_events_are_refused(fmus, sets, needle):
+def test_bad_events_are_refused(fx_fmus, sets, needle):
     sc = scenario({"src": "OrchFxSource", "g": "OrchFxGain"}, [("src.y", "g.u")],
                   events=[{"time": 0.1, "set": sets}])
     with pytest.raises(ScenarioError) as e:
-        prepare_system(sc, fmus)
+        prepare_system(sc, fx_fmus)
     assert needle in str(e.value) and str(e.value).startswith("t.toml: events[0].set.")
 
 
@@ -187,37 +174,37 @@ def test_bad_events_are_refused(fmus, sets, needle):
     (("src.count", "g.u"), "connections[0].from: 'src.count' is Integer"),
     (("src.yy", "g.u"), "connections[0].from: unknown variable 'src.yy' (did you mean 'y'?)"),
 ])
-def test_bad_connections_are_refused(fmus, conn, needle):
+def test_bad_connections_are_refused(fx_fmus, conn, needle):
     sc = scenario({"src": "OrchFxSource", "g": "OrchFxGain"}, [conn])
     with pytest.raises(ScenarioError) as e:
-        prepare_system(sc, fmus)
+        prepare_system(sc, fx_fmus)
     assert needle in str(e.value)
 
 
-def test_two_connections_into_one_input_are_refused(fmus):
+def test_two_connections_into_one_input_are_refused(fx_fmus):
     sc = scenario({"src": "OrchFxSource", "g": "OrchFxGain"}, [("src.y", "g.u"), ("src.t", "g.u")])
     with pytest.raises(ScenarioError, match=r"connections\[1\]\.to: input 'g.u' is already "
                                             r"connected from 'src.y' \(connections\[0\]\)"):
-        prepare_system(sc, fmus)
+        prepare_system(sc, fx_fmus)
 
 
-def test_match_by_name_with_prefixes(fmus):
+def test_match_by_name_with_prefixes(fx_fmus):
     data = {"scenario": {"step_size": H, "stop_time": 0.1},
             "fmus": {"g": {"fmu": "OrchFxGain", "parameters": {"k": 2.0}}, "st": {"fmu": "OrchFxStopper"},
                      "src": {"fmu": "OrchFxSource"}},
             "connections": [{"from": "src.y", "to": "g.u"},
                             {"from": "g", "to": "st", "match": "name", "prefix_from": "y", "prefix_to": "u"}]}
-    refs, system, plan = prepare_system(parse_scenario(data, file="m.toml"), fmus)
+    refs, system, plan = prepare_system(parse_scenario(data, file="m.toml"), fx_fmus)
     assert [(l.src_fmu, l.src.name, l.dst_fmu, l.dst.name) for l in system.links][1] == ("g", "y", "st", "u")
     data["connections"][1] = {"from": "g", "to": "st", "match": "name"}
     with pytest.raises(ScenarioError, match=r"connections\[1\]: no output of 'g' matches an input of 'st'"):
-        prepare_system(parse_scenario(data, file="m.toml"), fmus)
+        prepare_system(parse_scenario(data, file="m.toml"), fx_fmus)
 
 
-def test_unknown_model_name_lists_known_models(fmus):
+def test_unknown_model_name_lists_known_models(fx_fmus):
     sc = scenario({"g": "OrchFxGian"})
     with pytest.raises(ScenarioError, match=r"fmus\.g\.fmu: unknown FMU model 'OrchFxGian' \(known models: "):
-        prepare_system(sc, fmus)
+        prepare_system(sc, fx_fmus)
     with pytest.raises(ScenarioError, match=r"no FMU resolver was given"):
         prepare_system(sc, None)
 
@@ -225,14 +212,14 @@ def test_unknown_model_name_lists_known_models(fmus):
 # --------------------------------------------------------------------------- failures
 
 
-def test_discard_mid_run_keeps_the_results_up_to_the_failure(fmus):
+def test_discard_mid_run_keeps_the_results_up_to_the_failure(fx_fmus):
     fm = {"src": "OrchFxSource", "st": {"fmu": "OrchFxStopper", "parameters": {"t_fail": 0.3}}}
     conns = [("src.y", "st.u")]
-    r = run_scenario(scenario(fm, conns), resolver=fmus)
+    r = run_scenario(scenario(fm, conns), resolver=fx_fmus)
     assert r.status == "failed" and not r.passed and not r.bad_input
     assert r.message == "st: doStep at t=0.3s returned fmi2Discard: cannot step past t=0.3"
     assert r.steps == 30 and r.time[-1] == pytest.approx(0.3) and r.sim_s == pytest.approx(0.3)
-    full = run_scenario(scenario({"src": "OrchFxSource", "st": "OrchFxStopper"}, conns), resolver=fmus)
+    full = run_scenario(scenario({"src": "OrchFxSource", "st": "OrchFxStopper"}, conns), resolver=fx_fmus)
     assert np.array_equal(r.values[:-1], full.values[:30])
     # at t = 0.3 s the source's state is known; the stopper's input and output that hold
     # at 0.3 s were never computed (its step from 0.3 s failed)
@@ -242,21 +229,21 @@ def test_discard_mid_run_keeps_the_results_up_to_the_failure(fmus):
     assert any("cannot step past" in e.message for e in r.logs["st"])
 
 
-def test_fatal_mid_run_is_reported_and_later_runs_still_work(fmus):
+def test_fatal_mid_run_is_reported_and_later_runs_still_work(fx_fmus):
     fm = {"src": "OrchFxSource",
           "st": {"fmu": "OrchFxStopper", "parameters": {"t_fail": 0.2, "mode": 1}}}
-    r = run_scenario(scenario(fm, [("src.y", "st.u")]), resolver=fmus)
+    r = run_scenario(scenario(fm, [("src.y", "st.u")]), resolver=fx_fmus)
     assert r.status == "failed"
     assert r.message.startswith("st: doStep at t=0.2s returned fmi2Fatal: ")
     assert "model blew up at t=0.2" in r.message
     assert r.steps == 20
     again = run_scenario(scenario({"src": "OrchFxSource", "st": "OrchFxStopper"}, [("src.y", "st.u")]),
-                         resolver=fmus)
+                         resolver=fx_fmus)
     assert again.status == "completed"
 
 
-def test_fmu_refusing_a_parameter_at_initialization(fmus):
-    r = run_scenario(scenario({"p": {"fmu": "OrchFxPicky", "parameters": {"limit": -1.0}}}), resolver=fmus)
+def test_fmu_refusing_a_parameter_at_initialization(fx_fmus):
+    r = run_scenario(scenario({"p": {"fmu": "OrchFxPicky", "parameters": {"limit": -1.0}}}), resolver=fx_fmus)
     assert r.status == "failed" and r.bad_input
     assert r.failure["phase"] == "initialization"
     assert "p: fmi2ExitInitializationMode returned fmi2Fatal" in r.message
@@ -265,21 +252,21 @@ def test_fmu_refusing_a_parameter_at_initialization(fmus):
     assert len(r.time) == 0
 
 
-def test_fmu_refusing_a_parameter_by_logging_an_error(fmus, classes):
+def test_fmu_refusing_a_parameter_by_logging_an_error(fx_fmus, fx_classes):
     sc = scenario({"src": "OrchFxSource",
                    "p": {"fmu": "OrchFxPicky", "parameters": {"limit": 0.0, "refuse_by": 1}}})
-    for r in (run_scenario(sc, resolver=fmus), run_scenario(sc, resolver=classes, in_process=True)):
+    for r in (run_scenario(sc, resolver=fx_fmus), run_scenario(sc, resolver=fx_classes, in_process=True)):
         assert r.status == "failed" and r.bad_input and r.failure["phase"] == "initialization"
         assert r.message == ("p: fmi2ExitInitializationMode logged fmi2Error: "
                              "invalid parameter 'limit': must be > 0, got 0.0")
         assert r.steps == 0
 
 
-def test_divergence_guard_stops_at_the_first_bad_point(fmus):
+def test_divergence_guard_stops_at_the_first_bad_point(fx_fmus):
     fm = {"g": {"fmu": "OrchFxGain", "parameters": {"k": 50.0}},
           "int": {"fmu": "OrchFxIntegrator", "parameters": {"x0": 1.0}}}
     r = run_scenario(scenario(fm, [("int.x", "g.u"), ("g.y", "int.u")], stop=2.0,
-                              abort={"signals": ["int.x"], "max_abs": 1000.0}), resolver=fmus)
+                              abort={"signals": ["int.x"], "max_abs": 1000.0}), resolver=fx_fmus)
     assert r.status == "diverged" and not r.passed
     x = r.signal("int.x")
     assert abs(x[-1]) > 1000.0 and np.all(np.abs(x[:-1]) <= 1000.0)
@@ -288,12 +275,12 @@ def test_divergence_guard_stops_at_the_first_bad_point(fmus):
     assert r.message.startswith(f"diverged at t = {k * H:.6g} s: int.x = {x[-1]:.6g}")
 
 
-def test_divergence_guard_catches_nan(fmus):
+def test_divergence_guard_catches_nan(fx_fmus):
     fm = {"src": {"fmu": "OrchFxSource", "parameters": {"offset": 1.0}}, "g": "OrchFxGain",
           "int": "OrchFxIntegrator"}
     r = run_scenario(scenario(fm, [("src.y", "g.u"), ("g.y", "int.u")], stop=1.0,
                               events=[{"time": 0.25, "set": {"g.k": math.nan}}],
-                              abort={"signals": ["int.x"]}), resolver=fmus)
+                              abort={"signals": ["int.x"]}), resolver=fx_fmus)
     assert r.status == "diverged"
     # g computes nan in the step from 0.25 and int, stepped after g, integrates it at once
     assert r.order == ["g", "src", "int"]
@@ -305,7 +292,7 @@ def test_divergence_guard_catches_nan(fmus):
 # --------------------------------------------------------------------------- in-process unit
 
 
-def test_in_process_unit_is_bit_identical_to_the_fmu(fmus, classes):
+def test_in_process_unit_is_bit_identical_to_the_fmu(fx_fmus, fx_classes):
     fm = {"src": {"fmu": "OrchFxSource", "parameters": {"amp": 1.3, "omega": 7.0}},
           "g": {"fmu": "OrchFxGain", "parameters": {"k": 0.7, "scale_exp": 1}},
           "g2": {"fmu": "OrchFxGain", "parameters": {"k": -3.0}},
@@ -314,27 +301,27 @@ def test_in_process_unit_is_bit_identical_to_the_fmu(fmus, classes):
     ev = [{"time": 0.3, "set": {"g.k": 1.9, "g.negate": True}}, {"time": 0.6, "set": {"src.offset": 0.5}}]
     for alg in ("gauss-seidel", "jacobi"):
         sc = scenario(fm, conns, algorithm=alg, events=ev, record={"signals": ["src.*", "g2.y"]})
-        a = run_scenario(sc, resolver=fmus)
-        b = run_scenario(sc, resolver=classes, in_process=True)
+        a = run_scenario(sc, resolver=fx_fmus)
+        b = run_scenario(sc, resolver=fx_classes, in_process=True)
         assert a.status == b.status == "completed"
         assert a.names == b.names and a.order == b.order
         assert np.array_equal(a.values, b.values)
 
 
-def test_in_process_failures_match_the_fmu(fmus, classes):
+def test_in_process_failures_match_the_fmu(fx_fmus, fx_classes):
     for params, status in (({"t_fail": 0.3}, "fmi2Discard"), ({"t_fail": 0.3, "mode": 1}, "fmi2Fatal")):
         sc = scenario({"src": "OrchFxSource", "st": {"fmu": "OrchFxStopper", "parameters": params}},
                       [("src.y", "st.u")])
-        a = run_scenario(sc, resolver=fmus)
-        b = run_scenario(sc, resolver=classes, in_process=True)
+        a = run_scenario(sc, resolver=fx_fmus)
+        b = run_scenario(sc, resolver=fx_classes, in_process=True)
         assert a.failure["status"] == b.failure["status"] == status
         assert np.array_equal(a.values, b.values, equal_nan=True)
     sc = scenario({"p": {"fmu": "OrchFxPicky", "parameters": {"limit": 0.0}}})
-    b = run_scenario(sc, resolver=classes, in_process=True)
+    b = run_scenario(sc, resolver=fx_classes, in_process=True)
     assert b.bad_input and "must be > 0, got 0.0" in b.message
 
 
-def test_in_process_needs_classes(fmus):
+def test_in_process_needs_classes(fx_fmus):
     sc = scenario({"g": "OrchFxGain"})
     with pytest.raises(ScenarioError, match=r"in-process runs need a pythonfmu Fmi2Slave subclass"):
-        prepare_system(sc, fmus, in_process=True)
+        prepare_system(sc, fx_fmus, in_process=True)

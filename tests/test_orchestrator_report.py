@@ -13,18 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent / "orchestrator_fixtures"))
-from orch_fx_support import fixture_classes, fixture_fmus  # noqa: E402
 
-from quadfmu import cli  # noqa: E402
-from quadfmu.orchestrator import load_scenario, run_scenario  # noqa: E402
+from quadfmu import cli
+from quadfmu.orchestrator import load_scenario, run_scenario
 
 PNG = b"\x89PNG\r\n\x1a\n"
-
-
-@pytest.fixture(scope="module")
-def fmus():
-    return fixture_fmus()
 
 
 SCENARIO = """\
@@ -122,10 +115,10 @@ def write(tmp_path, limit=100.0, extra="", name="chain.toml"):
     return p
 
 
-def test_single_run_outputs(tmp_path, fmus):
+def test_single_run_outputs(tmp_path, fx_fmus):
     path = write(tmp_path)
     out = tmp_path / "out"
-    r = run_scenario(path, resolver=fmus, out_dir=out)
+    r = run_scenario(path, resolver=fx_fmus, out_dir=out)
     assert r.status == "completed" and r.passed
     with open(out / "timeseries.csv") as f:
         rows = list(csv.reader(f))
@@ -150,9 +143,9 @@ def test_single_run_outputs(tmp_path, fmus):
         assert (out / f).read_bytes()[:8] == PNG
 
 
-def test_failed_criterion_and_summary(tmp_path, fmus, capsys):
+def test_failed_criterion_and_summary(tmp_path, fx_fmus, capsys):
     path = write(tmp_path, limit=0.5)
-    r = run_scenario(path, resolver=fmus)
+    r = run_scenario(path, resolver=fx_fmus)
     assert r.status == "completed" and not r.passed
     from quadfmu.orchestrator.outputs import format_summary
     text = format_summary(load_scenario(path), r)
@@ -161,10 +154,10 @@ def test_failed_criterion_and_summary(tmp_path, fmus, capsys):
     assert text.splitlines()[-1] == "FAILED"
 
 
-def test_variants_are_compared(tmp_path, fmus):
+def test_variants_are_compared(tmp_path, fx_fmus):
     path = write(tmp_path, extra=VARIANTS)
     out = tmp_path / "out"
-    res = run_scenario(path, resolver=fmus, out_dir=out)
+    res = run_scenario(path, resolver=fx_fmus, out_dir=out)
     assert set(res.variants) == {"strong", "weak"}
     s, w = res.variants["strong"], res.variants["weak"]
     assert s.metrics["final_x"].value == pytest.approx(4.0 * w.metrics["final_x"].value, rel=1e-12)
@@ -181,9 +174,9 @@ def test_variants_are_compared(tmp_path, fmus):
     assert "final_x" in text and "strong integrates more" in text
 
 
-def test_variant_criteria_subset(tmp_path, fmus):
+def test_variant_criteria_subset(tmp_path, fx_fmus):
     extra = VARIANTS + '\n[[criteria]]\nname = "weak only"\nmetric = "final_x"\nop = "<"\nlimit = 1.0\nvariants = ["weak"]\n'
-    res = run_scenario(write(tmp_path, extra=extra), resolver=fmus)
+    res = run_scenario(write(tmp_path, extra=extra), resolver=fx_fmus)
     assert [c.name for c in res.variants["strong"].criteria] == ["x_small"]
     assert [c.name for c in res.variants["weak"].criteria] == ["x_small", "weak only"]
 
@@ -196,10 +189,10 @@ def run_cli(*args, cwd):
                           capture_output=True, text=True, timeout=120)
 
 
-def test_cli_run_exit_codes_and_outputs(tmp_path, fmus):
+def test_cli_run_exit_codes_and_outputs(tmp_path, fx_fmus):
     fmudir = tmp_path / "fmus"
     fmudir.mkdir()
-    for name, p in fmus.items():
+    for name, p in fx_fmus.items():
         (fmudir / f"{name}.fmu").write_bytes(p.read_bytes())
     write(tmp_path, limit=100.0)
     r = run_cli("run", "chain.toml", "--fmu-dir", "fmus", cwd=tmp_path)
@@ -212,16 +205,16 @@ def test_cli_run_exit_codes_and_outputs(tmp_path, fmus):
     assert not (tmp_path / "o2" / "signals.png").exists()
 
 
-def test_cli_discard_keeps_results_and_exits_1(tmp_path, fmus):
+def test_cli_discard_keeps_results_and_exits_1(tmp_path, fx_fmus):
     (tmp_path / "s.toml").write_text(textwrap.dedent(f"""\
         [scenario]
         name = "stops"
         step_size = 0.01
         stop_time = 1.0
         [fmus.src]
-        fmu = "{fmus['OrchFxSource']}"
+        fmu = "{fx_fmus['OrchFxSource']}"
         [fmus.st]
-        fmu = "{fmus['OrchFxStopper']}"
+        fmu = "{fx_fmus['OrchFxStopper']}"
         parameters = {{ t_fail = 0.5 }}
         [[connections]]
         from = "src.y"
@@ -249,28 +242,28 @@ def test_cli_list(tmp_path):
     assert lines[1].startswith("beta") and "unreadable" in lines[1]
 
 
-def fake_build_module(fmus, classes, calls):
+def fake_build_module(fx_fmus, fx_classes, calls):
     mod = types.ModuleType("quadfmu.fmus.build")
 
     def ensure_built(cache_dir=None):
         calls.append("ensure_built")
-        return dict(fmus)
+        return dict(fx_fmus)
 
     def build_all(out_dir):
         calls.append(("build_all", Path(out_dir)))
-        return dict(fmus)
+        return dict(fx_fmus)
 
     def slave_classes():
         calls.append("slave_classes")
-        return dict(classes)
+        return dict(fx_classes)
 
     mod.ensure_built, mod.build_all, mod.slave_classes = ensure_built, build_all, slave_classes
     return mod
 
 
-def test_cli_resolves_model_names_through_the_builder(tmp_path, fmus, monkeypatch, capsys):
+def test_cli_resolves_model_names_through_the_builder(tmp_path, fx_fmus, fx_classes, monkeypatch, capsys):
     calls = []
-    monkeypatch.setitem(sys.modules, "quadfmu.fmus.build", fake_build_module(fmus, fixture_classes(), calls))
+    monkeypatch.setitem(sys.modules, "quadfmu.fmus.build", fake_build_module(fx_fmus, fx_classes, calls))
     write(tmp_path)
     assert cli.main(["run", str(tmp_path / "chain.toml"), "--out", str(tmp_path / "a"), "--no-plots"]) == 0
     assert calls == ["ensure_built"]

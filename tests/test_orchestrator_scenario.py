@@ -10,10 +10,8 @@ from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent / "orchestrator_fixtures"))
-from orch_fx_support import fixture_fmus  # noqa: E402
 
-from quadfmu.orchestrator import ScenarioError, load_scenario, parse_scenario  # noqa: E402
+from quadfmu.orchestrator import ScenarioError, load_scenario, parse_scenario
 
 BASE = {
     "scenario": {"name": "x", "step_size": 0.01, "stop_time": 1.0},
@@ -157,11 +155,6 @@ def run_cli(*args, cwd):
                           capture_output=True, text=True, env=env, timeout=120)
 
 
-@pytest.fixture(scope="module")
-def fmus():
-    return fixture_fmus()
-
-
 def write(tmp_path, body: str, name="s.toml") -> Path:
     p = tmp_path / name
     p.write_text(textwrap.dedent(body))
@@ -199,9 +192,9 @@ to = "g.u"
     (lambda s: s.replace("{gain}", "missing.fmu"), "s.toml: fmus.g.fmu: FMU file not found: "),
     (lambda s: s.replace("{gain}", "OrchFxGain"), "s.toml: fmus.g.fmu: unknown FMU model 'OrchFxGain' (known models: "),
 ])
-def test_cli_bad_input_gives_exit_code_2_and_one_line(tmp_path, fmus, edit, expected):
+def test_cli_bad_input_gives_exit_code_2_and_one_line(tmp_path, fx_fmus, edit, expected):
     text = edit(GOOD)
-    text = text.replace("{src}", str(fmus["OrchFxSource"])).replace("{gain}", str(fmus["OrchFxGain"]))
+    text = text.replace("{src}", str(fx_fmus["OrchFxSource"])).replace("{gain}", str(fx_fmus["OrchFxGain"]))
     text = text.replace("{{", "{").replace("}}", "}")
     write(tmp_path, text)
     (tmp_path / "fmudir").mkdir()
@@ -217,8 +210,8 @@ def test_cli_missing_scenario_file(tmp_path):
     assert r.returncode == 2 and r.stderr.strip() == "nope.toml: file not found"
 
 
-def test_cli_algebraic_loop_is_bad_input(tmp_path, fmus):
-    g = fmus["OrchFxGain"]
+def test_cli_algebraic_loop_is_bad_input(tmp_path, fx_fmus):
+    g = fx_fmus["OrchFxGain"]
     write(tmp_path, f"""\
         [scenario]
         step_size = 0.01
@@ -241,13 +234,13 @@ def test_cli_algebraic_loop_is_bad_input(tmp_path, fmus):
     assert r.returncode == 0, r.stderr
 
 
-def test_cli_fmu_refusing_its_parameter_is_bad_input(tmp_path, fmus):
+def test_cli_fmu_refusing_its_parameter_is_bad_input(tmp_path, fx_fmus):
     write(tmp_path, f"""\
         [scenario]
         step_size = 0.01
         stop_time = 0.1
         [fmus.p]
-        fmu = "{fmus['OrchFxPicky']}"
+        fmu = "{fx_fmus['OrchFxPicky']}"
         parameters = {{ limit = -2.0 }}
         """)
     r = run_cli("run", "s.toml", "--out", "o", cwd=tmp_path)

@@ -267,7 +267,7 @@ def test_derivative_matches_independent_formulas(x, T):
                                                  [-q[1], q[0], 0]]), -q[:3]])
     assert np.allclose(qd, 0.5 * Xi @ w, atol=1e-12)
     assert np.allclose(wd, np.linalg.solve(J, tau - np.cross(w, J @ w)), rtol=1e-9, atol=1e-9)
-    # R_dot = R [w x] (ERRATA.md): check through the quaternion rate
+    # R_dot = R [w x] (docs/ERRATA.md): check through the quaternion rate
     eps = 1e-7
     Rdot = (R_np(q + eps * np.array(qd)) - R_np(q - eps * np.array(qd))) / (2 * eps)
     assert np.allclose(Rdot, R @ np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]],

@@ -16,7 +16,7 @@ from quadfmu.plant.kinematics import matTvec, norm, q_yaw, qconj, qmul, rotation
 from quadfmu.plant.validation import ParameterError
 from quadfmu.report import lyapunov as L
 
-from closed_loop import fly
+from tests.closed_loop import fly
 
 weights = st.floats(min_value=1e-3, max_value=1e3)
 

@@ -10,7 +10,7 @@ import pytest
 from quadfmu.controllers.reference import (GOVERNED_KINDS, ReferenceGenerator, TimeLaw,
                                            load_table, parse_waypoints)
 from quadfmu.plant.validation import ParameterError
-from test_reference import higher_derivatives, run
+from tests.test_reference import higher_derivatives, run
 
 G = 9.81
 A_PAPER = 6.5 / 0.55            # T_max / m of the paper's vehicle, m/s^2

@@ -9,21 +9,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadfmu.fmus import build
 from quadfmu import cli
 from quadfmu.interop import masters, ssp
 from quadfmu.orchestrator import load_scenario, prepare_system, run_scenario
 
-import engines
+from tests import engines
+
+pytestmark = pytest.mark.interop
 
 ROOT = Path(__file__).resolve().parents[1]
 LEMNISCATE = ROOT / "scenarios" / "lemniscate-jacobi.toml"   # the engines' algorithm, at 200 Hz
 TOL = 1e-9
-
-
-@pytest.fixture(scope="module")
-def fmus():
-    return build.ensure_built()
 
 
 def _export(tmp_path_factory, *options):
@@ -34,19 +30,19 @@ def _export(tmp_path_factory, *options):
 
 
 @pytest.fixture(scope="module")
-def archive(fmus, tmp_path_factory):
+def archive(quad_fmus, tmp_path_factory):
     return _export(tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
-def bare_archive(fmus, tmp_path_factory):
+def bare_archive(quad_fmus, tmp_path_factory):
     """Without system connectors: libcosim and Ecos refuse connections to them."""
     return _export(tmp_path_factory, "--no-system-connectors")
 
 
 @pytest.fixture(scope="module")
-def system(fmus):
-    _, system, _ = prepare_system(load_scenario(LEMNISCATE), fmus, algorithm="jacobi")
+def system(quad_fmus):
+    _, system, _ = prepare_system(load_scenario(LEMNISCATE), quad_fmus, algorithm="jacobi")
     return system
 
 
@@ -68,7 +64,7 @@ def test_schema_check_can_fail(archive, tmp_path):
     assert ssp.validate_ssd(bad)
 
 
-def test_archive_holds_the_system(archive, system, fmus):
+def test_archive_holds_the_system(archive, system, quad_fmus):
     from fmpy import read_model_description
     from fmpy.ssp.ssd import read_ssd
 
@@ -82,10 +78,10 @@ def test_archive_holds_the_system(archive, system, fmus):
             # the FMU under resources/ is the very file the scenario resolves to
             assert comp.source in names, comp.source
             assert comp.source.startswith("resources/")
-            built = Path(fmus[system.fmus[name].fmu]).read_bytes()
+            built = Path(quad_fmus[system.fmus[name].fmu]).read_bytes()
             assert hashlib.sha256(zf.read(comp.source)).digest() == hashlib.sha256(built).digest()
             # connectors: every input, output and parameter, with its type
-            md = read_model_description(str(fmus[system.fmus[name].fmu]), validate=False)
+            md = read_model_description(str(quad_fmus[system.fmus[name].fmu]), validate=False)
             want = {v.name: (v.causality, v.type) for v in md.modelVariables
                     if v.causality in ("input", "output", "parameter")}
             assert {c.name: c.kind for c in comp.connectors} == {k: v[0] for k, v in want.items()}
@@ -135,8 +131,8 @@ def test_archive_parameter_bindings_and_default_experiment(archive, system):
 
 
 @pytest.fixture(scope="module")
-def jacobi(fmus):
-    r = run_scenario(LEMNISCATE, resolver=fmus, algorithm="jacobi", plots=False)
+def jacobi(quad_fmus):
+    r = run_scenario(LEMNISCATE, resolver=quad_fmus, algorithm="jacobi", plots=False)
     assert r.status == "completed", r.message
     return r
 

@@ -14,6 +14,11 @@ enforces it):
 * ``quadfmu.report``: the paper's comparisons and analyses;
 * ``quadfmu.cli``: the ``quadfmu`` command line.
 
+On disk each package is a top-level folder (pyproject.toml maps them): this package root is
+``app/``, ``quadfmu.paper`` is ``paper/``, ``quadfmu.plant`` is ``plant/``, and so on. No
+folder is called ``quadfmu``, so that running ``python -m quadfmu`` or the tests from a clone
+imports the installed package and not a partial copy of it.
+
 This module is bundled inside every FMU: it imports nothing.
 """
 

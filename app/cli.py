@@ -78,7 +78,8 @@ COMMANDS: dict[str, Command] = {
     "check": Command("FMI 2.0 compliance checks of FMUs", compliance.configure,
                      lambda a: compliance.command(a, built_fmus, scenarios_dir())),
     "masters": Command("compare a scenario on libcosim, Ecos and the FMU Container with our runs",
-                       masters.configure, lambda a: masters.command(a, built_fmus, scenarios_dir())),
+                       lambda p: masters.configure(p, "lemniscate-jacobi"),   # the engines' algorithm
+                       lambda a: masters.command(a, built_fmus, scenarios_dir())),
     "export-ssp": Command("write a scenario's system as an SSP 1.0 archive", ssp.configure,
                           lambda a: ssp.command(a, built_fmus, scenarios_dir())),
     "host-env": Command("print the environment a non-Python FMI host needs for these FMUs",
