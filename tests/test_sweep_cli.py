@@ -12,18 +12,22 @@ from pathlib import Path
 
 import pytest
 
-from quadfmu.orchestrator.cli import main
+from quadfmu.cli import main
 from quadfmu.orchestrator.sweep import engines
 
-sys.path.insert(0, str(Path(__file__).parent / "sweep_fixtures"))
-from sweep_fx_support import SCENARIOS, probe_fmu_dir  # noqa: E402
+SCENARIOS = Path(__file__).parent / "sweep_scenarios"
 
 PROBE = str(SCENARIOS / "probe.toml")
 
 
-def sweep(tmp_path, *extra, scenario=PROBE):
+@pytest.fixture
+def fmu_dir(sweep_fmu_dir):
+    return sweep_fmu_dir
+
+
+def sweep(fmu_dir, tmp_path, *extra, scenario=PROBE):
     out = tmp_path / "out"
-    return main(["sweep", scenario, "--fmu-dir", str(probe_fmu_dir()), "--out", str(out),
+    return main(["sweep", scenario, "--fmu-dir", str(fmu_dir), "--out", str(out),
                  "--no-plots", *extra]), out
 
 
@@ -38,60 +42,60 @@ def sweep(tmp_path, *extra, scenario=PROBE):
     (["--grid", "variant=[a]"], "--grid variant=[a]: the scenario has no [variants]"),
     (["--workers", "0"], "--workers: must be >= 1"),
 ])
-def test_bad_input_is_one_line_exit_2_and_nothing_runs(tmp_path, capsys, extra, needle):
-    code, out = sweep(tmp_path, *extra)
+def test_bad_input_is_one_line_exit_2_and_nothing_runs(fmu_dir, tmp_path, capsys, extra, needle):
+    code, out = sweep(fmu_dir, tmp_path, *extra)
     err = capsys.readouterr().err
     assert code == 2
     assert err.count("\n") == 1 and needle in err and "Traceback" not in err
     assert not out.exists()
 
 
-def test_a_bad_sweep_table_names_the_file_and_key(tmp_path, capsys):
+def test_a_bad_sweep_table_names_the_file_and_key(fmu_dir, tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text(Path(PROBE).read_text().replace('"0.5:1.5:3"', '"0.5:1.5:0"'))
-    code, out = sweep(tmp_path, scenario=str(bad))
+    code, out = sweep(fmu_dir, tmp_path, scenario=str(bad))
     err = capsys.readouterr().err
     assert code == 2 and err == f"{bad}: sweep.grid.probe.gain: empty range: 0 points\n"
     assert not out.exists()
 
 
-def test_dask_without_dask_installed_gives_the_install_hint(tmp_path, capsys, monkeypatch):
+def test_dask_without_dask_installed_gives_the_install_hint(fmu_dir, tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)     # import distributed fails
-    code, out = sweep(tmp_path, "--dask", "local")
+    code, out = sweep(fmu_dir, tmp_path, "--dask", "local")
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "pip install 'quadfmu[sweep]'" in err
     assert not out.exists()
 
 
-def test_an_unreachable_dask_scheduler_is_bad_input(tmp_path, capsys, monkeypatch):
+def test_an_unreachable_dask_scheduler_is_bad_input(fmu_dir, tmp_path, capsys, monkeypatch):
     pytest.importorskip("distributed")
     monkeypatch.setattr(engines, "DASK_CONNECT_TIMEOUT", "1s")
-    code, out = sweep(tmp_path, "--dask", "tcp://127.0.0.1:9")
+    code, out = sweep(fmu_dir, tmp_path, "--dask", "tcp://127.0.0.1:9")
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("quadfmu sweep: --dask tcp://127.0.0.1:9: cannot reach")
     assert not out.exists()
 
 
-def test_exit_codes_of_a_sweep(tmp_path, capsys):
-    code, out = sweep(tmp_path, "--workers", "2", "--grid", "probe.gain=[0.5, 3]")
+def test_exit_codes_of_a_sweep(fmu_dir, tmp_path, capsys):
+    code, out = sweep(fmu_dir, tmp_path, "--workers", "2", "--grid", "probe.gain=[0.5, 3]")
     printed = capsys.readouterr().out
     assert code == 0                                   # whatever the pass rate
     rows = list(csv.DictReader(open(out / "runs.csv")))
     assert len(rows) == 2 * 2 * 3 and {r["passed"] for r in rows} == {"true", "false"}
     assert "12 runs: 6 passed (50.0%)" in printed
-    code, _ = sweep(tmp_path, "--workers", "2")        # runs.csv is there: refused
+    code, _ = sweep(fmu_dir, tmp_path, "--workers", "2")        # runs.csv is there: refused
     assert code == 2 and "--resume continues" in capsys.readouterr().err
-    code, _ = sweep(tmp_path, "--workers", "1", "--grid", "probe.gain=[0.5, 3]", "--resume")
+    code, _ = sweep(fmu_dir, tmp_path, "--workers", "1", "--grid", "probe.gain=[0.5, 3]", "--resume")
     assert code == 0 and "12 resumed from runs.csv" in capsys.readouterr().out
     # a run that kills its worker twice could not be executed: exit code 1
-    code, out2 = main(["sweep", PROBE, "--fmu-dir", str(probe_fmu_dir()), "--out", str(tmp_path / "k"),
+    code, out2 = main(["sweep", PROBE, "--fmu-dir", str(fmu_dir), "--out", str(tmp_path / "k"),
                        "--no-plots", "--workers", "2", "--grid", "probe.exit_code=[0, 3]",
                        "--grid", "probe.offset=[0]"]), None
     assert code == 1 and "could not be executed" in capsys.readouterr().err
 
 
-def test_run_accepts_a_scenario_with_a_sweep_table(tmp_path):
-    code = main(["run", PROBE, "--fmu-dir", str(probe_fmu_dir()), "--out", str(tmp_path / "r"),
+def test_run_accepts_a_scenario_with_a_sweep_table(fmu_dir, tmp_path):
+    code = main(["run", PROBE, "--fmu-dir", str(fmu_dir), "--out", str(tmp_path / "r"),
                  "--no-plots"])
     assert code == 0
 
@@ -126,12 +130,12 @@ def _alive(pid: int) -> bool:
 
 
 @pytest.mark.parametrize("workers", ["2", "1"])
-def test_ctrl_c_stops_cleanly_and_resume_finishes(tmp_path, workers):
+def test_ctrl_c_stops_cleanly_and_resume_finishes(fmu_dir, tmp_path, workers):
     # 12 runs (2 gains, 2 offsets, 3 draws) of 100 steps of 3 to 5 ms: about 3 s on two
     # workers, so Ctrl-C comes mid-sweep
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "quadfmu.orchestrator.cli", "sweep", PROBE, "--fmu-dir",
-           str(probe_fmu_dir()), "--out", str(out), "--no-plots", "--workers", workers,
+    cmd = [sys.executable, "-m", "quadfmu", "sweep", PROBE, "--fmu-dir",
+           str(fmu_dir), "--out", str(out), "--no-plots", "--workers", workers,
            "--grid", "probe.gain=0.1:1:2", "--sample", "probe.delay_s=uniform(0.003, 0.005)"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})

@@ -3,7 +3,6 @@ against the scenario and the model descriptions (no FMU runs here)."""
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,8 +14,7 @@ from quadfmu.orchestrator.sweep.design import (Design, DesignError, ModelVariabl
                                                parse_grid_spec, parse_sample_spec,
                                                read_model_variables)
 
-sys.path.insert(0, str(Path(__file__).parent / "sweep_fixtures"))
-from sweep_fx_support import SCENARIOS, probe_fmu_dir  # noqa: E402
+SCENARIOS = Path(__file__).parent / "sweep_scenarios"
 
 
 # --------------------------------------------------------------------------- grammar
@@ -183,8 +181,8 @@ def test_bad_file_designs_name_the_key(table, key):
 
 
 @pytest.fixture(scope="module")
-def probe_vars():
-    return read_model_variables(probe_fmu_dir() / "SweepFxProbe.fmu")
+def probe_vars(sweep_fmus):
+    return read_model_variables(sweep_fmus["SweepFxProbe"])
 
 
 def test_model_description_reader(probe_vars):

@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,9 +15,9 @@ from quadfmu.orchestrator.sweep import prepare_sweep, run_sweep
 from quadfmu.orchestrator.sweep.command import read_file_design
 from quadfmu.orchestrator.sweep.design import merge_designs, parse_cli_design
 from quadfmu.orchestrator.sweep.rows import RowFileError, parquet_available
+from tests import fixture_fmus
 
-sys.path.insert(0, str(Path(__file__).parent / "sweep_fixtures"))
-from sweep_fx_support import SCENARIOS, probe_resolver  # noqa: E402
+SCENARIOS = Path(__file__).parent / "sweep_scenarios"
 
 STOP = 1.0         # the probe scenario's stop time
 MAX_ABS = 1000.0   # its [abort] bound on y
@@ -29,7 +28,7 @@ def prepare(scenario="probe.toml", file_design=True, **cli):
     design = parse_cli_design(**cli)
     if file_design:
         design = merge_designs(read_file_design(sc), design)
-    return prepare_sweep(sc, design, probe_resolver())
+    return prepare_sweep(sc, design, fixture_fmus.fmus(fixture_fmus.SWEEP))
 
 
 def csv_lines(path: Path) -> tuple[list[str], dict[str, str]]:

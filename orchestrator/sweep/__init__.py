@@ -13,9 +13,9 @@ cluster, each through :func:`run_point`.
     prep = prepare_sweep(scenario, design, resolver={"Model": "Model.fmu"})
     result = run_sweep(prep, "out/x-sweep", workers=2)
 
-It uses only the orchestrator's public API (load_scenario, run_scenario, Scenario,
-ScenarioError, RunResult), the standard library, numpy and matplotlib, and
-dask.distributed and pyarrow when they are installed.
+It uses the orchestrator (load_scenario, prepare_system, Session, metrics, the model
+descriptions it reads), the standard library, numpy and matplotlib, and
+dask.distributed and pyarrow when they are installed; nothing of the quadrotor.
 """
 from .design import (Axis, Design, DesignError, Point, Tie, check_design, merge_designs,
                      parse_cli_design, parse_file_design, parse_grid_spec, parse_sample_spec)

@@ -70,18 +70,13 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def read_file_design(scenario) -> Any:
-    """The design of the scenario file's [sweep] table (an empty design without one)."""
+    """The design of the scenario's [sweep] table, with what the file ``extends`` merged in
+    (an empty design without one)."""
     from .design import Design
-    if scenario.path is None:
+    table = (scenario.source or {}).get("sweep")
+    if table is None:
         return Design()
-    try:
-        import tomllib
-    except ModuleNotFoundError:      # Python 3.10
-        import tomli as tomllib
-    data = tomllib.loads(Path(scenario.path).read_text(encoding="utf-8"))
-    if "sweep" not in data:
-        return Design()
-    return parse_file_design(data["sweep"], scenario.file)
+    return parse_file_design(table, scenario.file)
 
 
 def _err(message: str) -> int:

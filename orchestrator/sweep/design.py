@@ -31,16 +31,16 @@ import itertools
 import json
 import math
 import re
-import zipfile
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
-from xml.etree import ElementTree
 
 import numpy as np
 
 from quadfmu.orchestrator import Scenario, ScenarioError
+from quadfmu.orchestrator.resolve import Variable
+from quadfmu.orchestrator.units import model_info_from_fmu
 
 __all__ = ["Axis", "Tie", "Design", "Point", "DesignError", "parse_grid_spec",
            "parse_sample_spec", "parse_cli_design", "parse_file_design", "merge_designs",
@@ -571,35 +571,15 @@ def merge_designs(base: Design, over: Design) -> Design:
 # --------------------------------------------------------------------------- checks
 
 
-@dataclass(frozen=True)
-class ModelVariable:
-    name: str
-    type: str            # Real | Integer | Boolean | String | Enumeration
-    causality: str
-    variability: str
-    start: str | None
-
-
+#: a variable of a model description, as the orchestrator reads it (name, type, causality,
+#: variability, start, ...)
+ModelVariable = Variable
 ModelVariables = dict  # name -> ModelVariable
 
 
 def read_model_variables(fmu: Path) -> dict[str, ModelVariable]:
-    """The variables of an .fmu's modelDescription.xml (FMI 2.0)."""
-    with zipfile.ZipFile(fmu) as zf:
-        root = ElementTree.fromstring(zf.read("modelDescription.xml"))
-    out: dict[str, ModelVariable] = {}
-    mv = root.find("ModelVariables")
-    for sv in (mv if mv is not None else []):
-        if sv.tag != "ScalarVariable":
-            continue
-        typ = next((c for c in sv if c.tag in ("Real", "Integer", "Boolean", "String",
-                                                "Enumeration")), None)
-        if typ is None:
-            continue
-        out[sv.get("name")] = ModelVariable(
-            name=sv.get("name"), type=typ.tag, causality=sv.get("causality", "local"),
-            variability=sv.get("variability", "continuous"), start=typ.get("start"))
-    return out
+    """The variables of an .fmu's modelDescription.xml (FMI 2.0), read by the orchestrator."""
+    return dict(model_info_from_fmu(Path(fmu)).variables)
 
 
 def _type_error(var: ModelVariable, value: Any) -> str | None:

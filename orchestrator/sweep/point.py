@@ -6,16 +6,12 @@ algorithm and the row layout. Each worker (this process with ``--workers 1``, a 
 process, a Dask worker) makes one :class:`WorkerContext` from it when it starts the
 sweep and then calls ``run_point(context, point)`` once per design point.
 
-The seam for FMU reuse: ``WorkerContext`` lives as long as its worker takes part in
-the sweep, and :meth:`WorkerContext.run` is the one place that runs a scenario.
-Today it calls ``run_scenario``, which loads, instantiates and frees every FMU for
-each run. An engine that keeps each FMU loaded in the worker and resets the instance
-between runs (``fmi2Reset``) replaces the body of ``WorkerContext.run`` (keeping
-what it loaded on the context) and releases it in :meth:`WorkerContext.close`, which
-every engine calls when the worker leaves the sweep; ``run_point`` and the engines
-stay as they are. Whatever runs the point must give a result with ``status``,
-``message``, ``passed``, ``metrics`` (name -> value with ``components``) and
-``criteria`` (``name``, ``passed``), as a RunResult does.
+FMU reuse: the context keeps one orchestrator :class:`~quadfmu.orchestrator.Session`
+per variant, so a worker loads and instantiates each FMU once and resets it with
+fmi2Reset between runs; a unit that failed with fmi2Error or fmi2Fatal is replaced by
+the session. ``reuse=False`` (the benchmark's reference) gives every run fresh
+instances instead. :meth:`WorkerContext.close`, which every engine calls when the worker
+leaves the sweep, frees them.
 """
 from __future__ import annotations
 
@@ -28,7 +24,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from quadfmu.orchestrator import RunResult, Scenario, ScenarioError, run_scenario
+from quadfmu.orchestrator import RunResult, Scenario, ScenarioError, Session, prepare_system
+from quadfmu.orchestrator.metrics import evaluate_run
 
 from .design import Point
 from .rows import Layout
@@ -84,17 +81,20 @@ class SweepJob:
 
 
 class WorkerContext:
-    """One worker's state for one sweep; see the module docstring for the reuse seam.
+    """One worker's state for one sweep: the scenarios and a Session per variant.
 
     ``local_paths`` maps the job's .fmu paths to the files on this worker (a Dask
     worker on another machine gets copies, cached by content hash); by default the
-    job's paths are used as they are.
+    job's paths are used as they are. ``reuse`` (default: the job's ``options``, else
+    True) keeps the FMU instances from run to run.
     """
 
-    def __init__(self, job: SweepJob, local_paths: Mapping[str, str] | None = None):
+    def __init__(self, job: SweepJob, local_paths: Mapping[str, str] | None = None,
+                 reuse: bool | None = None):
         self.job = job
         self.layout = job.layout
         self.local_paths = dict(local_paths) if local_paths else {}
+        self.reuse = job.options.get("reuse", True) if reuse is None else reuse
         self._scenarios: dict[str | None, Scenario] = {}
         for variant, sc in job.scenarios.items():
             if self.local_paths:
@@ -102,6 +102,7 @@ class WorkerContext:
                         if spec.fmu in self.local_paths}
                 sc = with_fmu_paths(sc, keys)
             self._scenarios[variant] = sc
+        self._sessions: dict[str | None, Session] = {}
         self.runs = 0
 
     def scenario_at(self, point: Point) -> Scenario:
@@ -116,13 +117,26 @@ class WorkerContext:
                 fmus[key] = spec
         return _replace(base, fmus=fmus)
 
-    def run(self, scenario: Scenario) -> RunResult:
-        """Run one system to its verdict (the engine hook for FMU reuse)."""
-        return run_scenario(scenario, resolver=None, algorithm=self.job.algorithm,
-                            in_process=False, plots=False)
+    def run(self, scenario: Scenario, variant: str | None = None) -> RunResult:
+        """Run one system (the scenario of ``variant`` with a point's values) to its verdict,
+        on the variant's session."""
+        refs, _, plan = prepare_system(scenario, None, algorithm=self.job.algorithm)
+        if self.reuse:
+            session = self._sessions.get(variant)
+            if session is None:
+                session = self._sessions[variant] = Session(refs)
+            result = session.run(plan)
+        else:
+            with Session(refs) as session:
+                result = session.run(plan)
+        evaluate_run(scenario, result)
+        return result
 
     def close(self) -> None:
-        """Release what the worker keeps between runs (nothing today)."""
+        """Terminate and free the FMU instances kept between runs."""
+        sessions, self._sessions = list(self._sessions.values()), {}
+        for s in sessions:
+            s.close()
 
 
 def run_point(context: WorkerContext, point: Point) -> dict[str, Any]:
@@ -130,7 +144,7 @@ def run_point(context: WorkerContext, point: Point) -> dict[str, Any]:
     with that status; an exception of the harness gives a row with executed = false.
     A ScenarioError (the scenario itself is invalid) is raised: it ends the sweep."""
     try:
-        result = context.run(context.scenario_at(point))
+        result = context.run(context.scenario_at(point), point.variant)
     except ScenarioError:
         raise
     except Exception as e:     # the harness, not the FMU: no verdict for this point

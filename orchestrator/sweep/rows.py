@@ -115,7 +115,7 @@ class Layout:
     def row(self, point: Point, result: Any) -> dict[str, Any]:
         """The row of a finished run (a RunResult of the orchestrator)."""
         row = self._base(point)
-        row["status"] = result.status
+        row["status"] = str(result.status)
         row["passed"] = bool(result.passed)
         row["executed"] = True
         row["message"] = " ".join(str(result.message or "").split())

@@ -1,8 +1,8 @@
 """A whole sweep: check the design, run its points on an engine, write rows and summary.
 
 ``prepare_sweep`` does everything that can go wrong before a run starts: it resolves
-every FMU of every variant in the design to its .fmu file, reads their model
-descriptions, checks the design against them and builds the job the workers share.
+every FMU of every variant in the design to its .fmu file and reads its model
+description (as the orchestrator does for one run), checks the design against them and builds the job the workers share.
 ``run_sweep`` then runs the points not yet in DIR/runs.csv and writes the summary.
 """
 from __future__ import annotations
@@ -15,10 +15,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from quadfmu.orchestrator import Scenario, ScenarioError
+from quadfmu.orchestrator import Scenario
+from quadfmu.orchestrator.master import resolve_fmus
 
 from . import engines
-from .design import Design, DesignError, Point, check_design, read_model_variables
+from .design import Design, DesignError, Point, check_design
 from .point import SweepJob, file_digest, scenario_for_variant, with_fmu_paths
 from .progress import Progress
 from .rows import Layout, RowFile, RowFileError, parquet_available, write_parquet
@@ -41,39 +42,6 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _lookup(resolver: Resolver | None, name: str) -> Any:
-    if resolver is None:
-        return None
-    try:
-        return resolver[name] if isinstance(resolver, Mapping) else resolver(name)
-    except LookupError:
-        return None
-
-
-def resolve_fmu_path(scenario: Scenario, spec: Any, resolver: Resolver | None) -> Path:
-    """The .fmu file of one FMU spec (a path in the scenario, or a model name)."""
-    key = f"{spec.key}.fmu"
-    if spec.is_path:
-        path = spec.path
-    else:
-        ref = _lookup(resolver, spec.fmu)
-        if ref is None:
-            known = ""
-            if isinstance(resolver, Mapping):
-                try:
-                    known = f" (known models: {', '.join(sorted(resolver)) or 'none'})"
-                except Exception:
-                    known = ""
-            raise ScenarioError(scenario.file, key, f"unknown FMU model {spec.fmu!r}{known}")
-        if isinstance(ref, type):
-            raise ScenarioError(scenario.file, key, f"the resolver gave the class {ref.__name__}; "
-                                                    "a sweep runs .fmu files")
-        path = Path(ref)
-    if not path.is_file():
-        raise ScenarioError(scenario.file, key, f"FMU file not found: {path}")
-    return path.resolve()
-
-
 @dataclass
 class PreparedSweep:
     scenario: Scenario
@@ -89,25 +57,20 @@ def prepare_sweep(scenario: Scenario, design: Design, resolver: Resolver | None,
     the job; raises ScenarioError or DesignError before anything runs."""
     if algorithm is not None and algorithm not in ("gauss-seidel", "jacobi"):
         raise DesignError("--algorithm", f"unknown algorithm {algorithm!r}")
-    paths: dict[tuple[str | None, str], Path] = {}
-    tables: dict[Path, dict] = {}
+    resolved: dict[str | None, dict[str, tuple[Any, Any]]] = {}
+
+    def refs(variant: str | None) -> dict[str, tuple[Any, Any]]:
+        """FMU key -> (.fmu path, model info) of a variant (None: the base system)."""
+        if variant not in resolved:
+            resolved[variant] = resolve_fmus(scenario, scenario.fmus_for_variant(variant), resolver,
+                                             in_process=False)
+        return resolved[variant]
 
     def fmu_path(variant: str | None, key: str) -> Path:
-        if (variant, key) not in paths:
-            spec = scenario.fmus_for_variant(variant)[key]
-            paths[(variant, key)] = resolve_fmu_path(scenario, spec, resolver)
-        return paths[(variant, key)]
+        return Path(refs(variant)[key][0]).resolve()
 
     def variables(variant: str | None, key: str):
-        p = fmu_path(variant, key)
-        if p not in tables:
-            try:
-                tables[p] = read_model_variables(p)
-            except Exception as e:
-                raise ScenarioError(scenario.file, f"{scenario.fmus_for_variant(variant)[key].key}.fmu",
-                                    f"cannot read the model description of {p}: "
-                                    f"{' '.join(str(e).split()) or type(e).__name__}") from None
-        return tables[p]
+        return refs(variant)[key][1].variables
 
     design = check_design(design, scenario, variables)
     va = design.axis("variant")
