@@ -9,6 +9,13 @@ the same machine load:
 
 * real-time factor = simulated seconds / wall seconds of the stepping loop;
 * FMI / in-process = ratio of the median wall times.
+
+``quadfmu bench --sweep`` measures sweeps instead (quadfmu.orchestrator.sweep.bench): a
+design of ``--runs`` lemniscate runs (the vehicle's mass over +-1 %, every run meeting
+its criteria), split into ``--rounds`` rounds, each round run in this process with FMU
+reuse and with fresh instances, on 2 worker processes and on a 2-worker Dask
+LocalCluster, alternately; it reports the reuse saving per run, runs per second with 1
+and 2 workers, and the parallelism a pure CPU burn got on the machine meanwhile.
 """
 from __future__ import annotations
 
@@ -18,6 +25,8 @@ import statistics
 from pathlib import Path
 
 DEFAULT_SCENARIO = "lemniscate"
+#: the sweep benchmark's design axis: the vehicle's mass within +-1 % of the paper's 0.55 kg
+SWEEP_AXIS = "plant.m=0.5445:0.5555:{n}"
 
 
 def measure(scenario_path: Path, repeat: int = 5) -> dict:
@@ -51,6 +60,12 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="scenario file or name (default: lemniscate)")
     p.add_argument("--repeat", type=int, default=5, help="runs per path (default 5)")
     p.add_argument("--json", metavar="FILE", help="also write the figures to FILE as JSON")
+    p.add_argument("--sweep", action="store_true",
+                   help="benchmark sweeps: FMU reuse, runs per second with 1 and 2 workers and a "
+                        "2-worker Dask LocalCluster")
+    p.add_argument("--runs", type=int, default=100, help="--sweep: runs per engine (default 100)")
+    p.add_argument("--rounds", type=int, default=4,
+                   help="--sweep: rounds the runs are split into, engines alternating (default 4)")
 
 
 def command(args: argparse.Namespace, scenarios=None) -> int:
@@ -59,6 +74,8 @@ def command(args: argparse.Namespace, scenarios=None) -> int:
     if args.repeat < 1:
         raise UsageError(f"--repeat must be >= 1, got {args.repeat}")
     path = resolve_scenario_path(args.scenario, scenarios)
+    if args.sweep:
+        return _sweep_command(args, path)
     res = measure(path, args.repeat)
     print(f"{path.name}: {res['sim_s']:.2f} s simulated, {res['steps']} steps, median of {args.repeat} runs each")
     print(f"  {'path':<12} {'wall [s]':>9} {'x real time':>12} {'us/step':>9}")
@@ -66,6 +83,24 @@ def command(args: argparse.Namespace, scenarios=None) -> int:
         r = res[kind]
         print(f"  {label:<12} {r['wall_s_median']:9.3f} {r['real_time_factor']:12.1f} {r['us_per_step']:9.1f}")
     print(f"  FMI / in-process: {res['fmi_over_in_process']:.2f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
+    return 0
+
+
+def _sweep_command(args: argparse.Namespace, path: Path) -> int:
+    """``quadfmu bench --sweep``."""
+    import sys
+
+    from quadfmu.fmus import build
+    from quadfmu.orchestrator.command import UsageError
+    from quadfmu.orchestrator.sweep.bench import bench_sweep, format_bench
+
+    if args.rounds < 1 or args.runs < args.rounds or args.runs % args.rounds:
+        raise UsageError(f"--runs ({args.runs}) must be a positive multiple of --rounds ({args.rounds})")
+    res = bench_sweep(path, build.ensure_built(), grid=[SWEEP_AXIS.format(n=args.runs // args.rounds)],
+                      rounds=args.rounds, progress=lambda m: print(m, file=sys.stderr, flush=True))
+    print(format_bench(res))
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
     return 0

@@ -1,17 +1,34 @@
 """The sweep benchmark: one design run on several engines, runs per second of each.
 
-``bench_sweep`` runs the same design (e.g. 100 runs of a scenario) in this process,
-on a pool of 2 worker processes and on a 2-worker Dask LocalCluster (when
-dask.distributed is installed), one after the other in one invocation so that every
-engine sees the same machine, and reports for each the wall time of the whole sweep
-(worker start-up and FMU loading included: what a user waits for), runs per second,
-and the ratios ``processes_2 / serial`` and ``dask_local_2 / processes_2`` of the
-rates. It checks that every engine gave the same rows. ``format_bench`` prints it.
+``bench_sweep`` runs the same design (e.g. 25 runs of a scenario) ``rounds`` times on each
+engine, the engines alternating within a round so that every engine sees the same machine
+load:
+
+* ``serial``: this process, each FMU loaded once and reset with fmi2Reset between runs;
+* ``serial_fresh``: this process, every run with fresh FMU instances (loaded,
+  instantiated, freed): the reference for the saving of reuse;
+* ``processes_2``: a pool of 2 worker processes (reuse in each);
+* ``dask_local_2``: a 2-worker Dask LocalCluster (when dask.distributed is installed).
+
+Each engine's time is the wall time of the whole sweep (worker start-up and FMU loading
+included: what a user waits for). The figures are medians over the rounds, and ratios of
+medians: ``processes_2 / serial`` and ``dask_local_2 / processes_2`` of the runs per
+second, and the reuse saving per run, (median wall of serial_fresh - median wall of
+serial) / runs. Every engine must give the same rows (checked, reported as
+``same_rows``).
+
+A machine whose cores are busy with other work cannot give 2 workers twice the rate of
+one. So that the ratio can be read, each round also times a pure-Python CPU burn of the
+same length on 1 process and on 2 processes (:func:`cpu_burn_ratio`): the parallelism the
+machine offered in that round, whatever the sweep does.
 """
 from __future__ import annotations
 
+import multiprocessing
 import shutil
+import statistics
 import tempfile
+import time
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
@@ -20,10 +37,11 @@ from quadfmu.orchestrator import load_scenario
 from .design import parse_cli_design
 from .runner import prepare_sweep, run_sweep
 
-__all__ = ["bench_sweep", "format_bench", "ENGINES"]
+__all__ = ["bench_sweep", "format_bench", "cpu_burn_ratio", "ENGINES"]
 
-#: (label, workers, dask address or None)
-ENGINES = (("serial", 1, None), ("processes_2", 2, None), ("dask_local_2", 2, "local"))
+#: (label, workers, dask address or None, reuse)
+ENGINES = (("serial", 1, None, True), ("serial_fresh", 1, None, False),
+           ("processes_2", 2, None, True), ("dask_local_2", 2, "local", True))
 
 
 def _have_dask() -> bool:
@@ -34,53 +52,109 @@ def _have_dask() -> bool:
     return True
 
 
+def _burn(n: int) -> int:
+    s = 0
+    for i in range(n):
+        s += i * i
+    return s
+
+
+def cpu_burn_ratio(seconds: float = 1.0) -> dict[str, float]:
+    """The rate of a pure-Python CPU burn on 2 spawned processes over its rate on 1: how
+    much parallelism the machine offers now (2.0 on two idle cores). Both run in the same
+    already started pool, so start-up is not counted."""
+    t = time.perf_counter()
+    _burn(200_000)
+    n = max(10_000, int(200_000 * seconds / max(time.perf_counter() - t, 1e-6)))
+    ctx = multiprocessing.get_context("spawn")
+    with ctx.Pool(2) as pool:
+        pool.map(_burn, [1000, 1000])              # both workers up
+        t = time.perf_counter()
+        pool.map(_burn, [n], chunksize=1)
+        one = time.perf_counter() - t
+        t = time.perf_counter()
+        pool.map(_burn, [n, n], chunksize=1)
+        two = time.perf_counter() - t
+    return {"one_s": one, "two_s": two, "ratio": 2.0 * one / two}
+
+
 def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[str, Any],
                 grid: Sequence[str], sample: Sequence[str] = (), samples: int | None = None,
-                tie: Sequence[str] = (), engines: Sequence[tuple[str, int, str | None]] = ENGINES,
-                out_dir: Path | None = None) -> dict[str, Any]:
-    """Run the design on each engine and measure it (see the module docstring)."""
+                tie: Sequence[str] = (), rounds: int = 4,
+                engines: Sequence[tuple[str, int, str | None, bool]] = ENGINES,
+                out_dir: Path | None = None, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Run the design ``rounds`` times on each engine and measure it (see the module
+    docstring)."""
     sc = load_scenario(scenario)
     design = parse_cli_design(grid=grid, sample=sample, samples=samples, tie=tie)
     prep = prepare_sweep(sc, design, resolver)
+    n = len(prep.points)
     tmp = Path(tempfile.mkdtemp(prefix="quadfmu-bench-sweep-")) if out_dir is None else Path(out_dir)
-    out: dict[str, Any] = {"scenario": str(scenario), "runs": len(prep.points),
-                           "design": prep.design.describe(), "engines": {}}
+    out: dict[str, Any] = {"scenario": str(scenario), "runs_per_round": n, "rounds": rounds,
+                           "design": prep.design.describe(), "engines": {}, "cpu_burn": []}
+    walls: dict[str, list[float]] = {}
     rows_of: dict[str, dict] = {}
+    say = progress or (lambda m: None)
     try:
-        for label, workers, dask in engines:
-            if dask is not None and not _have_dask():
-                out["engines"][label] = {"skipped": "dask.distributed is not installed"}
-                continue
-            res = run_sweep(prep, tmp / label, workers=workers, dask=dask, plots=False,
-                            progress=False, note=lambda m: None, overwrite=True)
-            out["engines"][label] = {"workers": workers, "dask": dask, "wall_s": res.wall_s,
-                                     "runs_per_s": res.ran / res.wall_s,
-                                     "passed": res.passed, "not_executed": res.not_executed}
-            rows_of[label] = {r["run_id"]: prep.layout.line(r) for r in res.rows}
+        for k in range(rounds):
+            for label, workers, dask, reuse in engines:
+                if dask is not None and not _have_dask():
+                    out["engines"][label] = {"skipped": "dask.distributed is not installed"}
+                    continue
+                res = run_sweep(prep, tmp / label, workers=workers, dask=dask, plots=False,
+                                progress=False, note=lambda m: None, overwrite=True, reuse=reuse)
+                if res.not_executed or res.ran != n:
+                    raise RuntimeError(f"{label}: {res.not_executed} of {n} runs not executed")
+                walls.setdefault(label, []).append(res.wall_s)
+                rows = {r["run_id"]: prep.layout.line(r) for r in res.rows}
+                if label in rows_of and rows_of[label] != rows:
+                    out["same_rows"] = False
+                rows_of[label] = rows
+                say(f"round {k + 1}/{rounds}: {label} {n} runs in {res.wall_s:.2f} s")
+            burn = cpu_burn_ratio()
+            out["cpu_burn"].append(burn)
+            say(f"round {k + 1}/{rounds}: CPU burn, 2 processes / 1: {burn['ratio']:.2f}")
     finally:
         if out_dir is None:
             shutil.rmtree(tmp, ignore_errors=True)
+    for label, w in walls.items():
+        med = statistics.median(w)
+        out["engines"][label] = {"wall_s_median": med, "wall_s_all": w, "runs_per_s": n / med}
     labels = list(rows_of)
-    out["same_rows"] = all(rows_of[l] == rows_of[labels[0]] for l in labels[1:]) if labels else None
+    if out.get("same_rows") is None:
+        out["same_rows"] = all(rows_of[lab] == rows_of[labels[0]] for lab in labels[1:]) if labels else None
     rate = {k: v.get("runs_per_s") for k, v in out["engines"].items()}
     if rate.get("serial") and rate.get("processes_2"):
         out["processes_2_over_serial"] = rate["processes_2"] / rate["serial"]
     if rate.get("processes_2") and rate.get("dask_local_2"):
         out["dask_local_2_over_processes_2"] = rate["dask_local_2"] / rate["processes_2"]
+    if "serial" in walls and "serial_fresh" in walls:
+        out["reuse_saving_per_run_s"] = (out["engines"]["serial_fresh"]["wall_s_median"]
+                                         - out["engines"]["serial"]["wall_s_median"]) / n
+        out["reuse_saving_fraction"] = 1.0 - (out["engines"]["serial"]["wall_s_median"]
+                                              / out["engines"]["serial_fresh"]["wall_s_median"])
+    out["cpu_burn_ratio_median"] = statistics.median(b["ratio"] for b in out["cpu_burn"])
     return out
 
 
 def format_bench(res: Mapping[str, Any]) -> str:
-    lines = [f"{res['scenario']}: {res['runs']} runs ({'; '.join(res['design'])})",
+    lines = [f"{res['scenario']}: {res['rounds']} rounds of {res['runs_per_round']} runs per engine "
+             f"({'; '.join(res['design'])}); medians over the rounds",
              f"  {'engine':<14} {'wall [s]':>9} {'runs/s':>8}"]
     for label, e in res["engines"].items():
         if "skipped" in e:
             lines.append(f"  {label:<14} skipped: {e['skipped']}")
         else:
-            lines.append(f"  {label:<14} {e['wall_s']:9.2f} {e['runs_per_s']:8.3f}")
+            lines.append(f"  {label:<14} {e['wall_s_median']:9.2f} {e['runs_per_s']:8.3f}")
+    if "reuse_saving_per_run_s" in res:
+        lines.append(f"  reuse saving per run: {1e3 * res['reuse_saving_per_run_s']:.1f} ms "
+                     f"({100 * res['reuse_saving_fraction']:.1f}% of a fresh run)")
     if "processes_2_over_serial" in res:
         lines.append(f"  2 processes / serial: {res['processes_2_over_serial']:.2f}x")
     if "dask_local_2_over_processes_2" in res:
         lines.append(f"  2-worker LocalCluster / 2 processes: {res['dask_local_2_over_processes_2']:.2f}")
+    per_round = ", ".join(f"{b['ratio']:.2f}" for b in res["cpu_burn"])
+    lines.append(f"  CPU burn on this machine meanwhile, 2 processes / 1: {res['cpu_burn_ratio_median']:.2f}x "
+                 f"(per round: {per_round})")
     lines.append(f"  identical rows on every engine: {res['same_rows']}")
     return "\n".join(lines)

@@ -2,11 +2,13 @@
 
 ``prepare_sweep`` does everything that can go wrong before a run starts: it resolves
 every FMU of every variant in the design to its .fmu file and reads its model
-description (as the orchestrator does for one run), checks the design against them and builds the job the workers share.
+description (as the orchestrator does for one run), checks the design against them
+and builds the job the workers share.
 ``run_sweep`` then runs the points not yet in DIR/runs.csv and writes the summary.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import time
@@ -112,9 +114,12 @@ class SweepResult:
 def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
               dask: str | None = None, resume: bool = False, overwrite: bool = False,
               plots: bool = True, progress: bool = True, stream=None,
-              note: Callable[[str], None] | None = None) -> SweepResult:
+              note: Callable[[str], None] | None = None, reuse: bool = True) -> SweepResult:
     """Run the points not yet in DIR/runs.csv and write DIR/runs.csv, runs.parquet
     (with pyarrow), design.json, summary.json, summary.md and the plots.
+
+    ``reuse=False`` gives every run fresh FMU instances (loaded, instantiated and freed
+    per run) instead of resetting a worker's instances: the benchmark's reference.
 
     Raises KeyboardInterrupt on Ctrl-C after writing runs.parquet from the rows so far
     (the summary is not written: --resume writes it)."""
@@ -125,6 +130,8 @@ def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
                            "starts it again")
     workers = workers or default_workers()
     layout = prep.layout
+    job = dataclasses.replace(prep.job, job_id=f"{prep.job.job_id}-{'reuse' if reuse else 'fresh'}",
+                              options={**prep.job.options, "reuse": reuse})
     # everything that can refuse (a Dask scheduler, runs.csv) before anything is written
     conn = engines.DaskConnection(dask, workers) if dask is not None else None
     try:
@@ -159,11 +166,11 @@ def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
         if not todo:
             pass
         elif conn is not None:
-            engines.run_dask(prep.job, todo, sink, conn, note=say)
+            engines.run_dask(job, todo, sink, conn, note=say)
         elif workers == 1 or len(todo) == 1:
-            engines.run_serial(prep.job, todo, sink, note=say)
+            engines.run_serial(job, todo, sink, note=say)
         else:
-            engines.run_processes(prep.job, todo, sink, workers, note=say)
+            engines.run_processes(job, todo, sink, workers, note=say)
     except KeyboardInterrupt:
         interrupted = True
     finally:
