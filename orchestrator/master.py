@@ -61,7 +61,9 @@ Failures
     error from exit_initialization_mode, so logging one is how it refuses a parameter.
     A failure before the first step counts as bad input. The [abort] guard stops the run at the
     first recorded point where a guarded signal is NaN/Inf or exceeds max_abs; the
-    record ends at that point.
+    record ends at that point. It looks at the new records every ABORT_CHECK_EVERY steps;
+    a step that fails after such a point (an FMU refusing the NaN it was given, say) ends
+    the run as diverged at that point, and the message names the failure that followed.
 """
 from __future__ import annotations
 
@@ -332,6 +334,7 @@ class _Stepped:
     failed_k: int = -1               # the step that failed (-1: none)
     error: UnitError | None = None
     diverged_row: int | None = None  # first raw row the abort guard flagged
+    after: UnitError | None = None   # a failure after the diverged row (not the run's end)
 
 
 def _failure(err: UnitError, phase: str) -> dict[str, Any]:
@@ -429,7 +432,7 @@ class Session:
         # ---- time-aligned record: row k holds every signal at t_k -----------------
         filled = stepped.filled
         rows = filled if stepped.diverged_row is None else min(filled, stepped.diverged_row + 1)
-        if rows and status == RunStatus.COMPLETED:
+        if rows and status == RunStatus.COMPLETED and not (rows == filled and stepped.failed_k >= 0):
             # the signals sampled at t_{rows-1} come from the read after step rows-1; after
             # the last step the units with feedthrough take one more step (and only they)
             if rows == filled:
@@ -443,6 +446,10 @@ class Session:
                 rows = bad + 1
                 values = values[:rows]
                 status, message = RunStatus.DIVERGED, _diverged_message(plan, names, values[bad], t0 + bad * h)
+                if stepped.after is not None:
+                    message += f"; then {stepped.after}"
+        if stepped.after is not None and status == RunStatus.COMPLETED:     # not diverged after all
+            status, failure, message = RunStatus.FAILED, _failure(stepped.after, "step"), str(stepped.after)
 
         self.runs += 1
         result = RunResult(
@@ -510,7 +517,7 @@ class Session:
                         units[fmu].set_values(pairs, t0 + k * h)
                         ev_i += 1
                 except UnitError as e:
-                    return _Stepped(filled=k + 1, wall=_time.perf_counter() - w0, failed_k=k, error=e)
+                    return self._stopped(plan, raw, checked, k, w0, e)
                 next_ev = events[ev_i][0] if ev_i < len(events) else -1
             t = t0 + k * h
             failed = False
@@ -527,7 +534,7 @@ class Session:
                 err = next(u.failure for u in ordered if u.failure is not None)
                 if err.t is None:
                     err.t = t
-                return _Stepped(filled=k + 1, wall=_time.perf_counter() - w0, failed_k=k, error=err)
+                return self._stopped(plan, raw, checked, k, w0, err)
             raw[k + 1] = buf
             if k >= next_check:
                 next_check = k + check_every
@@ -538,6 +545,17 @@ class Session:
         wall = _time.perf_counter() - w0
         bad = _first_bad_row(raw, checked, n + 1, plan.abort_cols, plan.max_abs)
         return _Stepped(filled=n + 1, wall=wall, diverged_row=bad)
+
+    @staticmethod
+    def _stopped(plan: Plan, raw: np.ndarray, checked: int, k: int, w0: float, err: UnitError) -> _Stepped:
+        """Step k failed. When a row before it, not yet checked, already broke the abort
+        guard, the run diverged there (the guard looks every ABORT_CHECK_EVERY steps, and
+        stops a run at the first point that breaks it): the failure came after."""
+        wall = _time.perf_counter() - w0
+        bad = _first_bad_row(raw, checked, k + 1, plan.abort_cols, plan.max_abs)
+        if bad is not None:
+            return _Stepped(filled=k + 1, wall=wall, failed_k=k, diverged_row=bad, after=err)
+        return _Stepped(filled=k + 1, wall=wall, failed_k=k, error=err)
 
 
 def _diverged_message(plan: Plan, names: Sequence[str], row: np.ndarray, t: float) -> str:

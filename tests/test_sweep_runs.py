@@ -42,9 +42,11 @@ def sweep(prep, out, **kw):
     return run_sweep(prep, out, **kw)
 
 
-# grid gain x offset x fail_at crossed with 3 draws of delay_s: 36 runs, completed,
-# failed (the probe refuses to step at 0.9 s) and diverged (|y| > 1000 from 0.41 s)
-MIXED = dict(grid=["probe.gain=[0.5, 1.5, 2500]", "probe.fail_at=[0.9, 2]"])
+# grid gain x offset x fail_at crossed with 3 draws of delay_s: 54 runs, completed,
+# failed (the probe refuses to step at 0.45 s or 0.9 s) and diverged (|y| > 1000 from
+# 0.41 s; with fail_at = 0.45 the refusal comes before the abort guard's next look, at
+# step 64, and the run is still diverged at 0.41 s, where the guard stops a run)
+MIXED = dict(grid=["probe.gain=[0.5, 1.5, 2500]", "probe.fail_at=[0.45, 0.9, 2]"])
 
 
 def expected_verdict(row) -> tuple[str, bool]:
@@ -68,16 +70,20 @@ def check_rows_against_the_probe(rows):
             assert r["metric:final_yt[probe.t]"] == pytest.approx(STOP, rel=1e-12)
             assert r["criterion:final y <= 2"] == (y <= 2.0)
         elif status == "failed":
-            assert "fmi2Discard" in r["message"] and "t=0.9" in r["message"]
+            assert "fmi2Discard" in r["message"] and f"at t={r['probe.fail_at']:.6g}s" in r["message"]
         else:    # at the first communication point where |y| > 1000
             k = next(k for k in range(101) if r["probe.offset"] + r["probe.gain"] * k * 0.01 > MAX_ABS)
             assert r["message"].startswith(f"diverged at t = {k * 0.01:.6g} s: probe.y = ")
+            # the record ends at that point
+            assert r["metric:final_y"] == pytest.approx(r["probe.offset"] + r["probe.gain"] * k * 0.01, rel=1e-12)
+            refused = r["probe.fail_at"] < 0.64       # before the guard's look at step 64
+            assert ("; then probe: doStep at t=0.45s returned fmi2Discard" in r["message"]) == refused
 
 
 def test_serial_processes_and_a_local_dask_cluster_give_the_same_rows(tmp_path):
     pytest.importorskip("distributed")
     prep = prepare(**MIXED)
-    assert len(prep.points) == 3 * 2 * 2 * 3
+    assert len(prep.points) == 3 * 3 * 2 * 3
     serial = sweep(prep, tmp_path / "serial", workers=1)
     check_rows_against_the_probe(serial.rows)
     assert {r["status"] for r in serial.rows} == {"completed", "failed", "diverged"}
