@@ -198,3 +198,46 @@ def test_summary_of_a_grid_by_samples(tmp_path):
         assert f in s["figures"] and (tmp_path / "s" / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     md = (tmp_path / "s" / "summary.md").read_text()
     assert "**Pass rate: 15/18 (83.3%)**" in md
+
+
+def test_a_worker_reuses_its_fmu_instances_and_the_rows_do_not_change(tmp_path):
+    """One Session per worker: the same unit objects run every point (fmi2Reset between
+    runs), a unit that raised (fmi2Fatal) is replaced, and the rows equal those of fresh
+    instances per run, bit for bit."""
+    from quadfmu.orchestrator.sweep.point import WorkerContext, run_point
+    prep = prepare(file_design=False, grid=["probe.gain=[0.5, 1.5, 2500]", "probe.raise_at=[0.3, 2]",
+                                            "probe.fail_at=[0.5, 2]"])
+    ctx = WorkerContext(prep.job)
+    seen, rows = [], []
+    for p in prep.points:
+        rows.append(run_point(ctx, p))
+        unit = ctx._sessions[None].units["probe"]
+        seen.append((id(unit), p.value("probe.raise_at") < 1))
+    ctx.close()
+    assert len(ctx._sessions) == 0
+    # a new instance only for the point after one whose probe raised
+    for (prev, raised), (now, _) in zip(seen, seen[1:]):
+        assert (now != prev) == raised
+    assert {r["status"] for r in rows} == {"completed", "failed", "diverged"}
+    fresh = sweep(prep, tmp_path / "fresh", workers=1, reuse=False)
+    reused = sweep(prep, tmp_path / "reused", workers=1)
+    assert csv_lines(tmp_path / "fresh" / "runs.csv") == csv_lines(tmp_path / "reused" / "runs.csv")
+    assert {r["run_id"]: prep.layout.line(r) for r in rows} == \
+        {r["run_id"]: prep.layout.line(r) for r in reused.rows}
+
+
+def test_the_sweep_benchmark_runs_every_engine_on_the_same_rows(tmp_path):
+    """quadfmu bench --sweep's engine (no timing is asserted: the figures are the benchmark's)."""
+    pytest.importorskip("distributed")
+    from quadfmu.orchestrator.sweep.bench import ENGINES, bench_sweep, format_bench
+    res = bench_sweep(SCENARIOS / "probe.toml", fixture_fmus.fmus(fixture_fmus.SWEEP),
+                      grid=["probe.gain=0.5:1.5:4"], rounds=1, out_dir=tmp_path, burn_s=0.05)
+    assert res["same_rows"] is True
+    assert set(res["engines"]) == {e[0] for e in ENGINES}
+    for label, _, _, _ in ENGINES:
+        e = res["engines"][label]
+        assert len(e["wall_s_all"]) == 1 and e["runs_per_s"] == pytest.approx(4 / e["wall_s_median"])
+    assert res["processes_2_over_serial"] == pytest.approx(
+        res["engines"]["processes_2"]["runs_per_s"] / res["engines"]["serial"]["runs_per_s"])
+    assert 0 < res["cpu_burn"][0]["ratio"] <= 2.5
+    assert "reuse saving per run" in format_bench(res)

@@ -82,7 +82,8 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
                 grid: Sequence[str], sample: Sequence[str] = (), samples: int | None = None,
                 tie: Sequence[str] = (), rounds: int = 4,
                 engines: Sequence[tuple[str, int, str | None, bool]] = ENGINES,
-                out_dir: Path | None = None, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+                out_dir: Path | None = None, progress: Callable[[str], None] | None = None,
+                burn_s: float = 1.0) -> dict[str, Any]:
     """Run the design ``rounds`` times on each engine and measure it (see the module
     docstring)."""
     sc = load_scenario(scenario)
@@ -111,7 +112,7 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
                     out["same_rows"] = False
                 rows_of[label] = rows
                 say(f"round {k + 1}/{rounds}: {label} {n} runs in {res.wall_s:.2f} s")
-            burn = cpu_burn_ratio()
+            burn = cpu_burn_ratio(burn_s)
             out["cpu_burn"].append(burn)
             say(f"round {k + 1}/{rounds}: CPU burn, 2 processes / 1: {burn['ratio']:.2f}")
     finally:
