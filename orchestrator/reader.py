@@ -11,7 +11,7 @@ try:
 except ModuleNotFoundError:      # Python 3.10
     import tomli as tomllib
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Mapping, Sequence
 
 from .schema import (_FMU_KEY_RE, ALGORITHMS, COMPARISON_OPS, METRIC_KINDS, PLOT_KINDS,
                      RESERVED_RESULT_KEYS, AbortSpec, AgreeSpec, ComparisonSpec, ConnectionSpec,
@@ -53,6 +53,16 @@ def _suggest(name: str, choices: Iterable[str]) -> str:
         return "there are none"
     shown = ", ".join(choices[:40]) + (", ..." if len(choices) > 40 else "")
     return f"known: {shown}"
+
+
+def _refuse_repeats(file: Path, specs: Sequence[Any], attr: str, what: str) -> None:
+    """Refuse a second spec whose `attr` (a criterion's name, a plot's file) repeats an earlier one."""
+    seen: set[Any] = set()
+    for spec in specs:
+        value = getattr(spec, attr)
+        if value in seen:
+            raise ScenarioError(file, f"{spec.key}.{attr}", f"{what} {value!r} is used twice")
+        seen.add(value)
 
 
 class _Table:
@@ -491,10 +501,7 @@ def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
                     raise ct.err(f"variants[{j}]", f"unknown variant {v!r} ({_suggest(v, variants)})")
         ct.done(("name", "metric", "op", "limit", "variants"))
         criteria.append(CriterionSpec(i, cname, metric, op, limit, cv))
-    names = [c.name for c in criteria]
-    for c in criteria:
-        if names.count(c.name) > 1:
-            raise ScenarioError(file, f"{c.key}.name", f"criterion name {c.name!r} is used twice")
+    _refuse_repeats(file, criteria, "name", "criterion name")
 
     # [[plots]]
     plots: list[PlotSpec] = []
@@ -503,10 +510,7 @@ def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
         for s in p.referenced_signals():
             check_signal(pt.key, s)
         plots.append(p)
-    files = [p.file for p in plots]
-    for p in plots:
-        if files.count(p.file) > 1:
-            raise ScenarioError(file, f"{p.key}.file", f"plot file {p.file!r} is used twice")
+    _refuse_repeats(file, plots, "file", "plot file")
 
     # [[comparisons]]
     comparisons: list[ComparisonSpec] = []
