@@ -11,11 +11,11 @@ the same machine load:
 * FMI / in-process = ratio of the median wall times.
 
 ``quadfmu bench --sweep`` measures sweeps instead (quadfmu.orchestrator.sweep.bench): a
-design of ``--runs`` lemniscate runs (the vehicle's mass over +-1 %, every run meeting
-its criteria), split into ``--rounds`` rounds, each round run in this process with FMU
-reuse and with fresh instances, on 2 worker processes and on a 2-worker Dask
-LocalCluster, alternately; it reports the reuse saving per run, runs per second with 1
-and 2 workers, and the parallelism a pure CPU burn got on the machine meanwhile.
+design of ``--runs`` lemniscate runs (the vehicle's mass over +-1 %), split into ``--rounds`` rounds, each round run in this process, on 2
+worker processes and on a 2-worker Dask LocalCluster, and once more in this process
+alternately with kept and with fresh FMU instances; it reports the reuse saving per run,
+runs per second with 1 and 2 workers, and the parallelism a pure CPU burn got on the
+machine meanwhile.
 """
 from __future__ import annotations
 

@@ -234,10 +234,11 @@ def test_the_sweep_benchmark_runs_every_engine_on_the_same_rows(tmp_path):
                       grid=["probe.gain=0.5:1.5:4"], rounds=1, out_dir=tmp_path, burn_s=0.05)
     assert res["same_rows"] is True
     assert set(res["engines"]) == {e[0] for e in ENGINES}
-    for label, _, _, _ in ENGINES:
+    for label, _, _ in ENGINES:
         e = res["engines"][label]
         assert len(e["wall_s_all"]) == 1 and e["runs_per_s"] == pytest.approx(4 / e["wall_s_median"])
     assert res["processes_2_over_serial"] == pytest.approx(
         res["engines"]["processes_2"]["runs_per_s"] / res["engines"]["serial"]["runs_per_s"])
     assert 0 < res["cpu_burn"][0]["ratio"] <= 2.5
+    assert res["reuse"]["runs_each"] == 4
     assert "reuse saving per run" in format_bench(res)

@@ -1,21 +1,23 @@
 """The sweep benchmark: one design run on several engines, runs per second of each.
 
 ``bench_sweep`` runs the same design (e.g. 25 runs of a scenario) ``rounds`` times on each
-engine, the engines alternating within a round so that every engine sees the same machine
-load:
+engine, the engines taking turns within a round (in an order that rotates from round to
+round) so that every engine sees the same machine load:
 
 * ``serial``: this process, each FMU loaded once and reset with fmi2Reset between runs;
-* ``serial_fresh``: this process, every run with fresh FMU instances (loaded,
-  instantiated, freed): the reference for the saving of reuse;
 * ``processes_2``: a pool of 2 worker processes (reuse in each);
 * ``dask_local_2``: a 2-worker Dask LocalCluster (when dask.distributed is installed).
 
 Each engine's time is the wall time of the whole sweep (worker start-up and FMU loading
 included: what a user waits for). The figures are medians over the rounds, and ratios of
 medians: ``processes_2 / serial`` and ``dask_local_2 / processes_2`` of the runs per
-second, and the reuse saving per run, (median wall of serial_fresh - median wall of
-serial) / runs. Every engine must give the same rows (checked, reported as
-``same_rows``).
+second. Every engine must give the same rows (checked, reported as ``same_rows``).
+
+The reuse saving is measured run by run, in this process: each round also runs every point
+of the design twice, alternately with the worker's kept instances (fmi2Reset) and with
+fresh ones (loaded, instantiated, freed), so that both see the same load; the saving per
+run is the difference of the medians of the two, for the whole run and for the time
+outside the stepping loop (loading, instantiation, initialization, freeing, metrics).
 
 A machine whose cores are busy with other work cannot give 2 workers twice the rate of
 one. So that the ratio can be read, each round also times a pure-Python CPU burn of the
@@ -35,13 +37,13 @@ from typing import Any, Callable, Mapping, Sequence
 from quadfmu.orchestrator import load_scenario
 
 from .design import parse_cli_design
+from .point import WorkerContext
 from .runner import prepare_sweep, run_sweep
 
 __all__ = ["bench_sweep", "format_bench", "cpu_burn_ratio", "ENGINES"]
 
-#: (label, workers, dask address or None, reuse)
-ENGINES = (("serial", 1, None, True), ("serial_fresh", 1, None, False),
-           ("processes_2", 2, None, True), ("dask_local_2", 2, "local", True))
+#: (label, workers, dask address or None)
+ENGINES = (("serial", 1, None), ("processes_2", 2, None), ("dask_local_2", 2, "local"))
 
 
 def _have_dask() -> bool:
@@ -78,10 +80,30 @@ def cpu_burn_ratio(seconds: float = 1.0) -> dict[str, float]:
     return {"one_s": one, "two_s": two, "ratio": 2.0 * one / two}
 
 
+def _reuse_pairs(prep, per_run: dict[str, list[float]], outside: dict[str, list[float]]) -> None:
+    """Every point of the design run twice in this process, alternately on kept and on fresh
+    FMU instances (which goes first alternates too): the time of each run, and of its part
+    outside the stepping loop."""
+    contexts = {"reuse": WorkerContext(prep.job, reuse=True), "fresh": WorkerContext(prep.job, reuse=False)}
+    try:
+        for i, p in enumerate(prep.points):
+            for mode in (("reuse", "fresh") if i % 2 else ("fresh", "reuse")):
+                ctx = contexts[mode]
+                scenario = ctx.scenario_at(p)
+                t = time.perf_counter()
+                r = ctx.run(scenario, p.variant)
+                wall = time.perf_counter() - t
+                per_run[mode].append(wall)
+                outside[mode].append(wall - r.wall_s)
+    finally:
+        for ctx in contexts.values():
+            ctx.close()
+
+
 def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[str, Any],
                 grid: Sequence[str], sample: Sequence[str] = (), samples: int | None = None,
                 tie: Sequence[str] = (), rounds: int = 4,
-                engines: Sequence[tuple[str, int, str | None, bool]] = ENGINES,
+                engines: Sequence[tuple[str, int, str | None]] = ENGINES,
                 out_dir: Path | None = None, progress: Callable[[str], None] | None = None,
                 burn_s: float = 1.0) -> dict[str, Any]:
     """Run the design ``rounds`` times on each engine and measure it (see the module
@@ -95,15 +117,18 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
                            "design": prep.design.describe(), "engines": {}, "cpu_burn": []}
     walls: dict[str, list[float]] = {}
     rows_of: dict[str, dict] = {}
+    per_run: dict[str, list[float]] = {"reuse": [], "fresh": []}
+    outside: dict[str, list[float]] = {"reuse": [], "fresh": []}
     say = progress or (lambda m: None)
     try:
         for k in range(rounds):
-            for label, workers, dask, reuse in engines:
+            turn = list(engines[k % len(engines):]) + list(engines[:k % len(engines)])
+            for label, workers, dask in turn:
                 if dask is not None and not _have_dask():
                     out["engines"][label] = {"skipped": "dask.distributed is not installed"}
                     continue
                 res = run_sweep(prep, tmp / label, workers=workers, dask=dask, plots=False,
-                                progress=False, note=lambda m: None, overwrite=True, reuse=reuse)
+                                progress=False, note=lambda m: None, overwrite=True)
                 if res.not_executed or res.ran != n:
                     raise RuntimeError(f"{label}: {res.not_executed} of {n} runs not executed")
                 walls.setdefault(label, []).append(res.wall_s)
@@ -112,6 +137,8 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
                     out["same_rows"] = False
                 rows_of[label] = rows
                 say(f"round {k + 1}/{rounds}: {label} {n} runs in {res.wall_s:.2f} s")
+            _reuse_pairs(prep, per_run, outside)
+            say(f"round {k + 1}/{rounds}: {n} runs with kept and {n} with fresh FMU instances, alternately")
             burn = cpu_burn_ratio(burn_s)
             out["cpu_burn"].append(burn)
             say(f"round {k + 1}/{rounds}: CPU burn, 2 processes / 1: {burn['ratio']:.2f}")
@@ -129,11 +156,14 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
         out["processes_2_over_serial"] = rate["processes_2"] / rate["serial"]
     if rate.get("processes_2") and rate.get("dask_local_2"):
         out["dask_local_2_over_processes_2"] = rate["dask_local_2"] / rate["processes_2"]
-    if "serial" in walls and "serial_fresh" in walls:
-        out["reuse_saving_per_run_s"] = (out["engines"]["serial_fresh"]["wall_s_median"]
-                                         - out["engines"]["serial"]["wall_s_median"]) / n
-        out["reuse_saving_fraction"] = 1.0 - (out["engines"]["serial"]["wall_s_median"]
-                                              / out["engines"]["serial_fresh"]["wall_s_median"])
+    if per_run["reuse"]:
+        med = {m: statistics.median(v) for m, v in per_run.items()}
+        med_out = {m: statistics.median(v) for m, v in outside.items()}
+        out["reuse"] = {"runs_each": len(per_run["reuse"]), "run_s_median": med,
+                        "outside_loop_s_median": med_out,
+                        "saving_per_run_s": med["fresh"] - med["reuse"],
+                        "saving_outside_loop_s": med_out["fresh"] - med_out["reuse"],
+                        "saving_fraction": 1.0 - med["reuse"] / med["fresh"]}
     out["cpu_burn_ratio_median"] = statistics.median(b["ratio"] for b in out["cpu_burn"])
     return out
 
@@ -147,9 +177,15 @@ def format_bench(res: Mapping[str, Any]) -> str:
             lines.append(f"  {label:<14} skipped: {e['skipped']}")
         else:
             lines.append(f"  {label:<14} {e['wall_s_median']:9.2f} {e['runs_per_s']:8.3f}")
-    if "reuse_saving_per_run_s" in res:
-        lines.append(f"  reuse saving per run: {1e3 * res['reuse_saving_per_run_s']:.1f} ms "
-                     f"({100 * res['reuse_saving_fraction']:.1f}% of a fresh run)")
+    if "reuse" in res:
+        r = res["reuse"]
+        lines.append(f"  reuse, {r['runs_each']} runs each, alternately in this process: median run "
+                     f"{r['run_s_median']['reuse']:.3f} s kept, {r['run_s_median']['fresh']:.3f} s fresh; "
+                     f"outside the stepping loop {1e3 * r['outside_loop_s_median']['reuse']:.1f} ms kept, "
+                     f"{1e3 * r['outside_loop_s_median']['fresh']:.1f} ms fresh")
+        lines.append(f"  reuse saving per run: {1e3 * r['saving_per_run_s']:.1f} ms of the whole run "
+                     f"({100 * r['saving_fraction']:.1f}%), {1e3 * r['saving_outside_loop_s']:.1f} ms "
+                     "outside the stepping loop")
     if "processes_2_over_serial" in res:
         lines.append(f"  2 processes / serial: {res['processes_2_over_serial']:.2f}x")
     if "dask_local_2_over_processes_2" in res:
