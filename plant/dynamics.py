@@ -24,9 +24,16 @@ its controllers asked for.
 Equations of motion::
 
     p_dot = R v                                         (2)
-    v_dot = -w x v - (T/m) e3 + R^T (g e3 + b)          (2), plus the bias b
+    v_dot = -w x v - (T/m) e3 + R^T (g e3 + b) - D v    (2), plus the bias b and drag
     q_dot = 1/2 Xi(q) w                                 (5), (7)
     w_dot = J^-1 (tau - w x J w)                        (5)
+
+Drag (optional, ``drag = (d_x, d_y, d_z)``, 1/s, default 0: none, the paper's model):
+linear aerodynamic drag per unit mass in the body frame, ``D = diag(drag)``, on the
+velocity relative to the ground (wind enters through ``b``); the linear "rotor drag"
+of small quadrotors (e.g. Faessler, Franchi and Scaramuzza, IEEE RA-L 3(2), 2018). A
+coasting velocity component decays as ``v_i(t) = v_i(0) exp(-d_i t)``. With zero
+coefficients the equations are evaluated exactly as without the option.
 
 Ground contact (``ground=True``): a flat, rigid ground occupies ``p_z > 0``.
 The inertial vertical specific force acting on the vehicle is
@@ -67,7 +74,8 @@ class QuadrotorPlant:
     definite, or 3 principal moments), gravity ``g`` (m/s^2), initial state
     ``p0, v0, q0, w0`` (``q0`` is normalised), ``ground`` (enable contact with
     the plane ``p_z = 0``), ``substeps`` (RK4 substeps per :meth:`step`) and the
-    actuator limits ``T_max`` (N) and ``tau_max`` (N m, per body axis), 0 for none.
+    actuator limits ``T_max`` (N) and ``tau_max`` (N m, per body axis), 0 for none, and
+    the linear drag coefficients ``drag`` (1/s, per body axis, >= 0).
     Invalid values raise :class:`ParameterError`.
 
     Attributes ``p, v, q, w`` (tuples) and ``landed`` (bool) give the state;
@@ -76,7 +84,7 @@ class QuadrotorPlant:
     """
 
     def __init__(self, m=0.55, J=J_PAPER, g=9.81, p0=ZERO3, v0=ZERO3, q0=Q_IDENTITY,
-                 w0=ZERO3, ground=True, substeps=4, T_max=0.0, tau_max=ZERO3):
+                 w0=ZERO3, ground=True, substeps=4, T_max=0.0, tau_max=ZERO3, drag=ZERO3):
         self.m = positive("m", m)
         self.J, self.Jinv = _inertia(J)
         self.g = positive("g", g)
@@ -85,6 +93,7 @@ class QuadrotorPlant:
         self.T_max = nonnegative("T_max", T_max)                 # 0: no upper thrust limit
         self.tau_max = tuple(nonnegative("tau_max", x) for x in _vector("tau_max", tau_max))
         self._tau_limited = any(x > 0.0 for x in self.tau_max)
+        self.drag = tuple(nonnegative("drag", x) for x in _vector("drag", drag))
         p0 = _vector("p0", p0)
         v0 = _vector("v0", v0)
         w0 = _vector("w0", w0)
@@ -176,7 +185,14 @@ class QuadrotorPlant:
                     K11 * cx + K12 * cy + K13 * cz,                           # w_dot, (5)
                     K21 * cx + K22 * cy + K23 * cz,
                     K31 * cx + K32 * cy + K33 * cz)
-        return f
+        if self.drag == ZERO3:
+            return f
+        dx, dy, dz = self.drag
+
+        def f_drag(vx, vy, vz, qx, qy, qz, qw, wx, wy, wz):   # v_dot - D v
+            r = f(vx, vy, vz, qx, qy, qz, qw, wx, wy, wz)
+            return (r[0], r[1], r[2], r[3] - dx * vx, r[4] - dy * vy, r[5] - dz * vz, *r[6:])
+        return f_drag
 
     def derivative(self, p, v, q, w, T, tau=ZERO3, b=ZERO3):
         """Free-flight time derivative ``(p_dot, v_dot, q_dot, w_dot)`` of the state
