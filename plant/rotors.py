@@ -37,10 +37,9 @@ distance from the centre of mass to each rotor axis.
       T = f1 + f2 + f3 + f4,   tau_x = l (f4 - f2),   tau_y = l (f1 - f3),
       tau_z = kappa (-f1 + f2 - f3 + f4).
 
-  (The order 1 front-left, 2 front-right, 3 rear-right, 4 rear-left follows the order
-  in which the AR.Drone's AT*PWM command lists its motors; which diagonal pair of the
-  real vehicle turns clockwise was not checked, and swapping it only flips the sign
-  of ``tau_z``'s map, not ``T``, ``tau_x`` or ``tau_y``.)
+  (The numbering and which diagonal pair turns clockwise are this model's choice; the
+  AR.Drone's own motor order and spins were not checked. Swapping the spins only flips
+  the sign of the ``tau_z`` row, not ``T``, ``tau_x`` or ``tau_y``.)
 
 What each rotor does with its command, in this order, per sample:
 
@@ -89,7 +88,8 @@ parameter          default      source
                                 brushless rotors (20-100 ms); no AR.Drone figure was found
 ``f_min``          0 N          rotors cannot pull
 ``f_max``          1.625 N      the paper's ``T_max = 6.5 N`` (Section 5) shared by four rotors
-``pwm_levels``     512          the AR.Drone's motor command is a 9-bit PWM value, 0 to 511
+``pwm_levels``     512          the AR.Drone's motor command (AT*PWM) takes a value 0 to 511
+                                per motor (e.g. the pyardrone client checks that range)
 ``pwm_law``        quadratic    assumption (see 2. above)
 ``h``              0.01 s       the paper's 100 Hz loop (Sections 5 and 6)
 =================  ===========  ===============================================================

@@ -43,7 +43,8 @@ Random numbers. Every sample draws the same ten numbers from one ``random.Random
 dropout), whatever effects are switched on, so each effect sees the same realisation
 whether or not the others are on. The same seed gives a bit-identical run; the
 generator's state (including the normal variate ``random.gauss`` keeps in hand) is part
-of :meth:`QuadSensors.state`. Different seeds seed independent Mersenne Twister streams.
+of :meth:`QuadSensors.state`. Different seeds give different, uncorrelated Mersenne
+Twister streams.
 
 API (the controllers' split, since the outputs feed through): :meth:`QuadSensors.compute`
 gives the measurements of the true state at ``t_k`` without changing the model's state

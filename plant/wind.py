@@ -18,8 +18,9 @@ which add up::
   same coefficients in both to model drag and wind together.)
 
 Gusts (Dryden, first-order form). The longitudinal Dryden spectrum of MIL-F-8785C
-(Military Specification, Flying Qualities of Piloted Airplanes, 1980, section 3.7.2.3;
-also MIL-HDBK-1797) for a vehicle moving at speed ``V`` through a frozen turbulence field
+(Military Specification, Flying Qualities of Piloted Airplanes, 1980; also MIL-HDBK-1797
+and, for the formulas as implemented in a common tool, the MathWorks Aerospace Blockset's
+"Dryden Wind Turbulence Model" pages) for a vehicle moving at speed ``V`` through a frozen turbulence field
 of intensity ``sigma`` and length scale ``L`` is::
 
     Phi(omega) = sigma^2 (2 L / (pi V)) / (1 + (L omega / V)^2),
@@ -86,7 +87,8 @@ def low_altitude_dryden(altitude: float, w20: float):
         L_w = h,  L_u = L_v = h / (0.177 + 0.000823 h)^1.2,           (h in ft)
         sigma_w = 0.1 w20,  sigma_u = sigma_v = sigma_w / (0.177 + 0.000823 h)^0.4.
 
-    The altitude is clamped to the specification's range [10, 1000] ft. The
+    The altitude is clamped to [10, 1000] ft (below 10 ft the 10 ft values are used:
+    this model's choice for a vehicle flying a metre above the floor). The
     specification's light, moderate and severe turbulence take ``w20`` = 15, 30 and 45
     knots (``KNOT`` m/s each)."""
     finite("altitude", altitude)
