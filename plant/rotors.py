@@ -7,7 +7,7 @@ rotors do to them (per-rotor thrust limits, optional PWM quantisation, a first-o
 motor lag) and maps the realised rotor thrusts back to the ``T, tau`` that the plant
 of eqs. (2) and (5) receives.
 
-Frames and signs (the paper's conventions, ERRATA.md). The body frame is NED-like:
+Frames and signs (the paper's conventions, docs/ERRATA.md). The body frame is NED-like:
 ``x`` forward, ``y`` right, ``z`` down; each rotor's thrust acts along ``-e3``. A rotor at
 ``r_i = (x_i, y_i, 0)`` with thrust ``f_i >= 0`` applies the force ``-f_i e3`` and the
 moment ``r_i x (-f_i e3) = (-y_i f_i, x_i f_i, 0)``. It spins about ``s_i e3``
@@ -100,6 +100,8 @@ from __future__ import annotations
 
 import math
 
+from quadfmu import paper
+
 from .validation import ParameterError, integer, nonnegative, positive, vector
 
 CONFIGS = ("x", "plus")
@@ -112,7 +114,7 @@ DEFAULTS = {
     "kappa": 0.013,      # m, yaw torque / thrust of one rotor
     "t_motor": 0.05,     # s
     "f_min": 0.0,        # N
-    "f_max": 6.5 / 4.0,  # N
+    "f_max": paper.T_MAX / 4.0,  # N
     "pwm_levels": 512,
     "pwm_law": "quadratic",
     "h": 0.01,           # s

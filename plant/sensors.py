@@ -4,7 +4,7 @@ In the paper's experiment (Section 6) the controllers did not see the true state
 position tracking system (Qualisys) alongside the onboard IMU of the vehicle" gave
 position, velocity, attitude and angular rate at 100 Hz. This model turns the plant's
 true state at each sample ``t_k`` (``p`` inertial NED, ``v`` body, ``q`` scalar last,
-``w`` body; the conventions of ERRATA.md) into what such a chain delivers:
+``w`` body; the conventions of docs/ERRATA.md) into what such a chain delivers:
 
 * motion capture, position and attitude::
 

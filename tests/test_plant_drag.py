@@ -13,9 +13,9 @@ from quadfmu.plant.validation import ParameterError
 
 M, G = 0.55, 9.81
 J_FULL = ((2.2e-3, 1.5e-4, -8e-5), (1.5e-4, 2.9e-3, 1.2e-4), (-8e-5, 1.2e-4, 5.3e-3))
-#: The commit the drag option was added on top of: its plant is the reference for "drag = 0
+#: The main commit the drag option was merged onto: its plant is the reference for "drag = 0
 #: changes nothing".
-BASE = "352bca2"
+BASE = "944aa19"
 REPO = Path(__file__).resolve().parents[1]
 
 

@@ -1,0 +1,730 @@
+"""Reading scenario files: TOML, validated key by key into the dataclasses of
+:mod:`quadfmu.orchestrator.schema`. Every problem is a :class:`ScenarioError` whose
+``str()`` is one line naming the file and the key; array entries are numbered from 0."""
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+try:
+    import tomllib
+except ModuleNotFoundError:      # Python 3.10
+    import tomli as tomllib
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+from .schema import (_FMU_KEY_RE, ALGORITHMS, COMPARISON_OPS, METRIC_KINDS, PLOT_KINDS,
+                     RESERVED_RESULT_KEYS, AbortSpec, AgreeSpec, ComparisonSpec, ConnectionSpec,
+                     CriterionSpec, EventSpec, FmuSpec, MetricSpec, PlotSpec, Scenario,
+                     ScenarioError, VariantSpec, split_signal)
+
+# --------------------------------------------------------------------------- TOML reading
+
+
+_MISSING = object()
+
+
+def _type_name(value: Any) -> str:
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, int):
+        return "an integer"
+    if isinstance(value, float):
+        return "a number"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, list):
+        return "an array"
+    if isinstance(value, dict):
+        return "a table"
+    return f"a {type(value).__name__}"
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _suggest(name: str, choices: Iterable[str]) -> str:
+    choices = list(choices)
+    close = difflib.get_close_matches(name, choices, n=3, cutoff=0.6)
+    if close:
+        return "did you mean " + ", ".join(repr(c) for c in close) + "?"
+    if not choices:
+        return "there are none"
+    shown = ", ".join(choices[:40]) + (", ..." if len(choices) > 40 else "")
+    return f"known: {shown}"
+
+
+class _Table:
+    """Typed access to one TOML table that reports unknown keys and wrong types."""
+
+    def __init__(self, file: str, key: str, data: Any, what: str = "a table"):
+        self.file = file
+        self.key = key
+        if not isinstance(data, dict):
+            raise ScenarioError(file, key, f"expected {what}, got {_type_name(data)}")
+        self.data = data
+        self.used: set[str] = set()
+
+    def sub(self, name: str) -> str:
+        return f"{self.key}.{name}" if self.key else name
+
+    def err(self, name: str | None, message: str) -> ScenarioError:
+        return ScenarioError(self.file, self.sub(name) if name else self.key, message)
+
+    def raw(self, name: str, default: Any = _MISSING) -> Any:
+        self.used.add(name)
+        if name in self.data:
+            return self.data[name]
+        if default is _MISSING:
+            raise self.err(name, "required key is missing")
+        return default
+
+    def string(self, name: str, default: Any = _MISSING, choices: Iterable[str] | None = None) -> Any:
+        v = self.raw(name, default)
+        if name not in self.data:
+            return v
+        if not isinstance(v, str):
+            raise self.err(name, f"expected a string, got {_type_name(v)}")
+        if choices is not None and v not in choices:
+            raise self.err(name, f"{v!r} is not one of " + ", ".join(repr(c) for c in choices))
+        return v
+
+    def number(self, name: str, default: Any = _MISSING, positive: bool = False,
+               finite: bool = True) -> Any:
+        v = self.raw(name, default)
+        if name not in self.data:
+            return v
+        if not _is_number(v):
+            raise self.err(name, f"expected a number, got {_type_name(v)}")
+        v = float(v)
+        if finite and not math.isfinite(v):
+            raise self.err(name, f"must be finite, got {v}")
+        if positive and not v > 0:
+            raise self.err(name, f"must be > 0, got {v:g}")
+        return v
+
+    def boolean(self, name: str, default: Any = _MISSING) -> Any:
+        v = self.raw(name, default)
+        if name not in self.data:
+            return v
+        if not isinstance(v, bool):
+            raise self.err(name, f"expected true or false, got {_type_name(v)}")
+        return v
+
+    def strings(self, name: str, default: Any = _MISSING, allow_single: bool = True,
+                nonempty: bool = True) -> Any:
+        v = self.raw(name, default)
+        if name not in self.data:
+            return v
+        if isinstance(v, str) and allow_single:
+            v = [v]
+        if not isinstance(v, list):
+            raise self.err(name, f"expected an array of strings, got {_type_name(v)}")
+        for i, s in enumerate(v):
+            if not isinstance(s, str):
+                raise self.err(f"{name}[{i}]", f"expected a string, got {_type_name(s)}")
+        if nonempty and not v:
+            raise self.err(name, "must not be empty")
+        return list(v)
+
+    def strings_or_numbers(self, name: str, default: Any = _MISSING,
+                           allow_single: bool = True) -> Any:
+        v = self.raw(name, default)
+        if name not in self.data:
+            return v
+        if (isinstance(v, str) or _is_number(v)) and allow_single:
+            v = [v]
+        if not isinstance(v, list):
+            raise self.err(name, f"expected an array of signal names or numbers, got {_type_name(v)}")
+        out: list[str | float] = []
+        for i, s in enumerate(v):
+            if isinstance(s, str):
+                out.append(s)
+            elif _is_number(s):
+                out.append(float(s))
+            else:
+                raise self.err(f"{name}[{i}]", f"expected a signal name or a number, got {_type_name(s)}")
+        if not out:
+            raise self.err(name, "must not be empty")
+        return out
+
+    def table(self, name: str, default: Any = _MISSING) -> Any:
+        v = self.raw(name, default)
+        if name not in self.data:
+            return v
+        return _Table(self.file, self.sub(name), v)
+
+    def array_of_tables(self, name: str) -> list["_Table"]:
+        v = self.raw(name, [])
+        if isinstance(v, dict):
+            raise self.err(name, f"expected an array of tables ([[{self.sub(name)}]]), got a table")
+        if not isinstance(v, list):
+            raise self.err(name, f"expected an array of tables, got {_type_name(v)}")
+        return [_Table(self.file, f"{self.sub(name)}[{i}]", item) for i, item in enumerate(v)]
+
+    def done(self, allowed: Iterable[str] | None = None) -> None:
+        allowed = list(allowed) if allowed is not None else sorted(self.used)
+        for k in self.data:
+            if k not in allowed:
+                raise self.err(k, "unknown key (" + _suggest(k, allowed) + ")")
+
+
+def _flatten(table: _Table, prefix: str = "") -> dict[str, tuple[Any, str]]:
+    """Flatten nested tables to dotted names: {a = {b = 1}} -> {"a.b": (1, key)}.
+
+    TOML reads the unquoted key ``a.b = 1`` as a nested table, so both spellings of a
+    dotted variable name end up the same.
+    """
+    out: dict[str, tuple[Any, str]] = {}
+    for k, v in table.data.items():
+        if isinstance(v, dict):
+            out.update(_flatten(_Table(table.file, table.sub(k), v), f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = (v, table.sub(k))
+    return out
+
+
+def _check_value(file: str, key: str, value: Any) -> Any:
+    if isinstance(value, (bool, int, float, str)):
+        return value
+    raise ScenarioError(file, key, f"expected a number, boolean or string, got {_type_name(value)}")
+
+
+# --------------------------------------------------------------------------- parsing
+
+
+def _read_toml(path: Path, file: str) -> dict[str, Any]:
+    try:
+        text = path.read_bytes()
+    except FileNotFoundError:
+        raise ScenarioError(file, None, "file not found") from None
+    except OSError as e:
+        raise ScenarioError(file, None, f"cannot read: {e.strerror or e}") from None
+    try:
+        return tomllib.loads(text.decode("utf-8"))
+    except UnicodeDecodeError as e:
+        raise ScenarioError(file, None, f"not UTF-8 text: {e}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(file, None, f"TOML syntax error: {e}") from None
+
+
+#: arrays of tables that a scenario extending another merges entry by entry, by this key
+KEYED_ARRAYS = {"plots": "file", "criteria": "name", "comparisons": "name", "agree": "variables"}
+
+
+def _absolute_paths(data: dict[str, Any], folder: Path) -> None:
+    """Relative file paths of a base scenario (an .fmu file, ``files`` values) made absolute
+    from its own folder, before another file's keys are merged into it."""
+    def fix_fmus(fmus: Any) -> None:
+        if not isinstance(fmus, dict):
+            return
+        for spec in fmus.values():
+            if not isinstance(spec, dict):
+                continue
+            fmu = spec.get("fmu")
+            if isinstance(fmu, str) and fmu.lower().endswith(".fmu") and not Path(fmu).expanduser().is_absolute():
+                spec["fmu"] = str((folder / Path(fmu).expanduser()).resolve())
+            files = spec.get("files")
+            if isinstance(files, dict):
+                for k, v in list(files.items()):
+                    if isinstance(v, str) and v.strip() and not Path(v).expanduser().is_absolute():
+                        files[k] = str((folder / Path(v).expanduser()).resolve())
+    fix_fmus(data.get("fmus"))
+    variants = data.get("variants")
+    if isinstance(variants, dict):
+        for v in variants.values():
+            if isinstance(v, dict):
+                fix_fmus(v.get("fmus"))
+
+
+def _merge(base: dict[str, Any], child: dict[str, Any], file: str, top: bool = True) -> dict[str, Any]:
+    """``child`` over ``base``: tables merge key by key (a child's ``{ remove = true }``
+    deletes the base's key); the arrays of KEYED_ARRAYS merge entry by entry (see
+    :func:`_merge_keyed`); any other value of the child replaces the base's."""
+    out = dict(base)
+    for k, v in child.items():
+        if isinstance(v, dict) and v == {"remove": True}:     # drop the base's entry
+            if k not in out:
+                raise ScenarioError(file, k, "remove: the scenario it extends has no such key")
+            del out[k]
+        elif k in out and isinstance(out[k], dict) and isinstance(v, dict):
+            out[k] = _merge(out[k], v, file, top=False)
+        elif top and k in KEYED_ARRAYS and isinstance(v, list) and isinstance(out.get(k), list):
+            out[k] = _merge_keyed(out[k], v, k, KEYED_ARRAYS[k], file)
+        else:
+            out[k] = v
+    return out
+
+
+def _merge_keyed(base: list, child: list, name: str, key: str, file: str) -> list:
+    """A child entry whose ``key`` (criteria and comparisons: ``name``, or the metric's name
+    for a criterion without one; plots: ``file``) names a base entry changes that entry (its
+    other keys over the base's); ``replace = "<key>"`` puts the entry in the named one's
+    place; ``remove = true`` deletes the named entry; any other entry is appended."""
+    def ident(entry: Any) -> Any:
+        if not isinstance(entry, dict):
+            return None
+        return entry.get(key, entry.get("metric") if name == "criteria" else None)
+
+    out = list(base)
+    for j, entry in enumerate(child):
+        where = f"{name}[{j}]"
+        if not isinstance(entry, dict):
+            raise ScenarioError(file, where, f"expected a table, got {_type_name(entry)}")
+        target = entry.get("replace", ident(entry))
+        pos = next((i for i, b in enumerate(out) if ident(b) == target), None) if target is not None else None
+        if entry.get("remove") is True:
+            if pos is None:
+                raise ScenarioError(file, where, f"remove: the scenario it extends has no {name} entry "
+                                                 f"with {key} {target!r}")
+            del out[pos]
+        elif "replace" in entry:
+            if pos is None:
+                raise ScenarioError(file, f"{where}.replace", f"the scenario it extends has no {name} "
+                                                              f"entry with {key} {target!r}")
+            out[pos] = {k: v for k, v in entry.items() if k != "replace"}
+        elif pos is not None:
+            out[pos] = {**out[pos], **entry}
+        else:
+            out.append(entry)
+    return out
+
+
+def read_scenario_data(path: str | Path, display_name: str | None = None, _seen: tuple = ()) -> dict[str, Any]:
+    """The TOML of a scenario file with the scenario it ``extends`` (recursively) merged
+    under it, as the dictionary :func:`parse_scenario` validates."""
+    path = Path(path)
+    file = display_name or str(path)
+    data = _read_toml(path, file)
+    base_name = data.pop("extends", None)
+    if base_name is None:
+        return data
+    if not isinstance(base_name, str) or not base_name.strip():
+        raise ScenarioError(file, "extends", f"expected the file name of a scenario, got {_type_name(base_name)}")
+    base_path = (path.resolve().parent / Path(base_name).expanduser()).resolve()
+    if base_path in _seen or base_path == path.resolve():
+        raise ScenarioError(file, "extends", f"{base_name!r} extends this file again (a cycle)")
+    if not base_path.is_file():
+        raise ScenarioError(file, "extends", f"{base_name!r}: file not found ({base_path})")
+    base = read_scenario_data(base_path, base_name, _seen + (path.resolve(),))
+    _absolute_paths(base, base_path.parent)
+    if isinstance(base.get("scenario"), dict):
+        base["scenario"].pop("name", None)     # a scenario is named by its own file or key
+    return _merge(base, data, file)
+
+
+def load_scenario(path: str | Path, display_name: str | None = None) -> Scenario:
+    """Read and validate a scenario file (no FMU is loaded); a scenario that ``extends``
+    another is read with it merged in."""
+    path = Path(path)
+    file = display_name or str(path)
+    data = read_scenario_data(path, display_name)
+    return parse_scenario(data, file=file, base_dir=path.resolve().parent, path=path)
+
+
+_TOP_KEYS = ("scenario", "fmus", "connections", "events", "record", "abort", "metrics",
+             "criteria", "plots", "variants", "comparisons", "summary", "agree",
+             "sweep")    # [sweep]: read and validated by quadfmu.orchestrator.sweep
+
+
+def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
+                   base_dir: Path | None = None, path: Path | None = None) -> Scenario:
+    """Validate a scenario given as the dictionary that tomllib returns."""
+    base_dir = base_dir or Path.cwd()
+    top = _Table(file, "", dict(data))
+    top.done(_TOP_KEYS)
+
+    # [scenario]
+    sc = top.table("scenario")
+    default_name = path.stem if path is not None else "scenario"
+    name = sc.string("name", default_name)
+    if not name.strip() or "/" in name or "\\" in name:
+        raise sc.err("name", f"must be a non-empty name without slashes, got {name!r}")
+    description = sc.string("description", "")
+    step = sc.number("step_size", positive=True)
+    stop = sc.number("stop_time", positive=True)
+    start = sc.number("start_time", 0.0)
+    if start < 0:
+        raise sc.err("start_time", f"must be >= 0, got {start:g}")
+    if not stop > start:
+        raise sc.err("stop_time", f"must be greater than start_time ({start:g}), got {stop:g}")
+    n = (stop - start) / step
+    if abs(n - round(n)) > 1e-6 * max(1.0, n):
+        raise sc.err("stop_time", f"stop_time - start_time ({stop - start:g}) is not a whole "
+                                  f"number of steps of step_size {step:g}")
+    algorithm = sc.string("algorithm", "gauss-seidel", choices=ALGORITHMS)
+    sc.done(("name", "description", "step_size", "stop_time", "start_time", "algorithm"))
+
+    # [fmus]
+    fmus_t = top.table("fmus")
+    if not fmus_t.data:
+        raise fmus_t.err(None, "at least one FMU is required")
+    fmus: dict[str, FmuSpec] = {}
+    for key in fmus_t.data:
+        ft = fmus_t.table(key)
+        if not _FMU_KEY_RE.match(key):
+            raise ft.err(None, "FMU keys must be names of letters, digits, '_' or '-' "
+                               "starting with a letter or '_'")
+        fmus[key] = _parse_fmu(ft, key, base_dir)
+    fmus_t.done(list(fmus))
+
+    def check_fmu(key: str, fmu: str) -> None:
+        if fmu not in fmus:
+            raise ScenarioError(file, key, f"unknown FMU {fmu!r} ({_suggest(fmu, fmus)})")
+
+    def check_signal(key: str, sig: str, wildcard: bool = False) -> None:
+        f, v = split_signal(sig)
+        if not v:
+            raise ScenarioError(file, key, f"expected a signal 'fmu.variable', got {sig!r}")
+        check_fmu(key, f)
+        if v == "*" and not wildcard:
+            raise ScenarioError(file, key, f"'{sig}': a wildcard is only allowed in [record] signals")
+
+    # [[connections]]
+    connections: list[ConnectionSpec] = []
+    for i, ct in enumerate(top.array_of_tables("connections")):
+        src = ct.string("from")
+        dst = ct.string("to")
+        match = ct.string("match", None, choices=("name",))
+        if match is None:
+            for k, s in (("from", src), ("to", dst)):
+                f, v = split_signal(s)
+                if not v:
+                    raise ct.err(k, f"expected 'fmu.variable', got {s!r} "
+                                    "(connect whole FMUs with match = \"name\")")
+                check_fmu(ct.sub(k), f)
+            ct.done(("from", "to"))
+            (ff, fv), (tf, tv) = split_signal(src), split_signal(dst)
+            connections.append(ConnectionSpec(i, ff, tf, fv, tv))
+        else:
+            for k, s in (("from", src), ("to", dst)):
+                if "." in s:
+                    raise ct.err(k, f"with match = \"name\" give an FMU name, got {s!r}")
+                check_fmu(ct.sub(k), s)
+            pf = ct.string("prefix_from", "")
+            pt = ct.string("prefix_to", "")
+            exclude = ct.strings("exclude", [], nonempty=False)
+            ct.done(("from", "to", "match", "prefix_from", "prefix_to", "exclude"))
+            connections.append(ConnectionSpec(i, src, dst, None, None, match, pf, pt, tuple(exclude)))
+
+    # [[events]]
+    events: list[EventSpec] = []
+    for i, et in enumerate(top.array_of_tables("events")):
+        t = et.number("time")
+        tol = step * 1e-3
+        if t < start - tol or t > stop + tol:
+            raise et.err("time", f"{t:g} s is outside the run [{start:g}, {stop:g}] s")
+        st = et.table("set")
+        if not st.data:
+            raise st.err(None, "must set at least one variable")
+        sets = []
+        for sig, (value, vkey) in _flatten(st).items():
+            check_signal(vkey, sig)
+            f, v = split_signal(sig)
+            sets.append((f, v, _check_value(file, vkey, value)))
+        et.done(("time", "set"))
+        events.append(EventSpec(i, t, sets))
+
+    # [record]
+    record: list[str] = []
+    if "record" in top.data:
+        rt = top.table("record")
+        record = rt.strings("signals", [], nonempty=False)
+        for j, s in enumerate(record):
+            check_signal(rt.sub(f"signals[{j}]"), s, wildcard=True)
+        rt.done(("signals",))
+    else:
+        top.used.add("record")
+
+    # [abort]
+    abort = None
+    if "abort" in top.data:
+        at = top.table("abort")
+        sigs = at.strings("signals")
+        for j, s in enumerate(sigs):
+            check_signal(at.sub(f"signals[{j}]"), s)
+        max_abs = at.number("max_abs", None, positive=True, finite=False)
+        at.done(("signals", "max_abs"))
+        abort = AbortSpec(sigs, max_abs)
+
+    # [metrics]
+    metrics: dict[str, MetricSpec] = {}
+    if "metrics" in top.data:
+        mt = top.table("metrics")
+        for mname in mt.data:
+            m = _parse_metric(mt.table(mname), mname, start, stop, step)
+            if mname in RESERVED_RESULT_KEYS:
+                raise mt.err(mname, f"{mname!r} is a reserved key of metrics.json; choose another name")
+            for j, s in enumerate(m.referenced_signals()):
+                check_signal(f"metrics.{mname}", s)
+            metrics[mname] = m
+        mt.done(list(metrics))
+
+    # [variants]
+    variants: dict[str, VariantSpec] = {}
+    if "variants" in top.data:
+        vt = top.table("variants")
+        if not vt.data:
+            raise vt.err(None, "define at least one variant or leave the table out")
+        for vname in vt.data:
+            variants[vname] = _parse_variant(vt.table(vname), vname, fmus, base_dir)
+        vt.done(list(variants))
+
+    # [[criteria]]
+    criteria: list[CriterionSpec] = []
+    for i, ct in enumerate(top.array_of_tables("criteria")):
+        metric = ct.string("metric")
+        if metric not in metrics:
+            raise ct.err("metric", f"unknown metric {metric!r} ({_suggest(metric, metrics)})")
+        cname = ct.string("name", metric)
+        op = ct.string("op", choices=COMPARISON_OPS)
+        limit = ct.number("limit", finite=False)
+        if math.isnan(limit):
+            raise ct.err("limit", "must be a number, got nan")
+        cv = ct.strings("variants", None)
+        if cv is not None:
+            if not variants:
+                raise ct.err("variants", "the scenario has no [variants]")
+            for j, v in enumerate(cv):
+                if v not in variants:
+                    raise ct.err(f"variants[{j}]", f"unknown variant {v!r} ({_suggest(v, variants)})")
+        ct.done(("name", "metric", "op", "limit", "variants"))
+        criteria.append(CriterionSpec(i, cname, metric, op, limit, cv))
+    names = [c.name for c in criteria]
+    for c in criteria:
+        if names.count(c.name) > 1:
+            raise ScenarioError(file, f"{c.key}.name", f"criterion name {c.name!r} is used twice")
+
+    # [[plots]]
+    plots: list[PlotSpec] = []
+    for i, pt in enumerate(top.array_of_tables("plots")):
+        p = _parse_plot(pt, i)
+        for s in p.referenced_signals():
+            check_signal(pt.key, s)
+        plots.append(p)
+    files = [p.file for p in plots]
+    for p in plots:
+        if files.count(p.file) > 1:
+            raise ScenarioError(file, f"{p.key}.file", f"plot file {p.file!r} is used twice")
+
+    # [[comparisons]]
+    comparisons: list[ComparisonSpec] = []
+    for i, ct in enumerate(top.array_of_tables("comparisons")):
+        if not variants:
+            raise ct.err(None, "comparisons need [variants]")
+        metric = ct.string("metric")
+        if metric not in metrics:
+            raise ct.err("metric", f"unknown metric {metric!r} ({_suggest(metric, metrics)})")
+        variant = ct.string("variant")
+        if variant not in variants:
+            raise ct.err("variant", f"unknown variant {variant!r} ({_suggest(variant, variants)})")
+        op = ct.string("op", choices=COMPARISON_OPS)
+        against = ct.strings("against")
+        for j, v in enumerate(against):
+            if v not in variants:
+                raise ct.err(f"against[{j}]", f"unknown variant {v!r} ({_suggest(v, variants)})")
+            if v == variant:
+                raise ct.err(f"against[{j}]", f"a variant cannot be compared with itself ({v!r})")
+        cname = ct.string("name", f"{variant} {metric} {op} {', '.join(against)}")
+        ct.done(("name", "metric", "variant", "op", "against"))
+        comparisons.append(ComparisonSpec(i, cname, metric, variant, op, against))
+
+    # [summary]
+    summary_metrics = None
+    if "summary" in top.data:
+        st = top.table("summary")
+        summary_metrics = st.strings("metrics", None)
+        for j, m in enumerate(summary_metrics or []):
+            if m not in metrics:
+                raise st.err(f"metrics[{j}]", f"unknown metric {m!r} ({_suggest(m, metrics)})")
+        st.done(("metrics",))
+
+    # [[agree]]
+    agree: list[AgreeSpec] = []
+    for i, at in enumerate(top.array_of_tables("agree")):
+        variables = at.strings("variables")
+        if len(variables) < 2:
+            raise at.err("variables", f"needs two or more variables, got {len(variables)}")
+        for j, s in enumerate(variables):
+            check_signal(at.sub(f"variables[{j}]"), s)
+        note = at.string("note", "")
+        rtol = at.number("rtol", 0.0)
+        if rtol < 0:
+            raise at.err("rtol", f"must be >= 0, got {rtol:g}")
+        at.done(("variables", "note", "rtol"))
+        agree.append(AgreeSpec(i, variables, note, rtol))
+
+    return Scenario(path=path, file=file, name=name, description=description,
+                    step_size=step, stop_time=stop, start_time=start, algorithm=algorithm,
+                    fmus=fmus, connections=connections, events=events, record=record,
+                    abort=abort, metrics=metrics, criteria=criteria, plots=plots,
+                    variants=variants, comparisons=comparisons,
+                    summary_metrics=summary_metrics, agree=agree, source=copy.deepcopy(dict(data)))
+
+
+def _parse_fmu(ft: _Table, key: str, base_dir: Path) -> FmuSpec:
+    fmu = ft.string("fmu")
+    if not fmu.strip():
+        raise ft.err("fmu", "must name a model or an .fmu file")
+    params = _parse_parameters(ft)
+    files = _parse_files(ft, base_dir, params)
+    ft.done(("fmu", "parameters", "files"))
+    return FmuSpec(name=key, fmu=fmu, parameters=params, key=ft.key, base_dir=base_dir,
+                   files=frozenset(files))
+
+
+def _parse_files(ft: _Table, base_dir: Path, params: dict[str, Any]) -> list[str]:
+    """``files = {var = "path"}``: String values that name files. A relative path is taken
+    relative to the scenario file's folder; the FMU gets the absolute path (it reads the
+    file itself, and reports a missing or malformed one as an invalid parameter)."""
+    names: list[str] = []
+    if "files" in ft.data:
+        fl = ft.table("files")
+        for name, (value, vkey) in _flatten(fl).items():
+            if not isinstance(value, str) or not value.strip():
+                raise ScenarioError(ft.file, vkey, f"expected a file path (a string), got "
+                                                   f"{_type_name(value) if not isinstance(value, str) else 'an empty string'}")
+            if name in params:
+                raise ScenarioError(ft.file, vkey, f"{name!r} is also given under parameters")
+            p = Path(value).expanduser()
+            params[name] = str(p if p.is_absolute() else (base_dir / p).resolve())
+            names.append(name)
+    return names
+
+
+def _parse_parameters(ft: _Table) -> dict[str, Any]:
+    params: dict[str, Any] = {}
+    if "parameters" in ft.data:
+        pt = ft.table("parameters")
+        for name, (value, vkey) in _flatten(pt).items():
+            params[name] = _check_value(ft.file, vkey, value)
+    return params
+
+
+def _parse_window(mt: _Table, start: float, stop: float, step: float) -> tuple[float | None, float | None]:
+    v = mt.raw("window", None)
+    if v is None:
+        return (None, None)
+    if not isinstance(v, list) or len(v) != 2:
+        raise mt.err("window", "expected [t0, t1] with numbers, \"start\" or \"end\"")
+    out: list[float | None] = []
+    for j, (x, word) in enumerate(zip(v, ("start", "end"))):
+        if isinstance(x, str):
+            if x not in ("start", "end"):
+                raise mt.err(f"window[{j}]", f"expected a number, \"start\" or \"end\", got {x!r}")
+            out.append(None if x == word else (start if x == "start" else stop))
+        elif _is_number(x):
+            x = float(x)
+            tol = step * 1e-3
+            if not (start - tol <= x <= stop + tol):
+                raise mt.err(f"window[{j}]", f"{x:g} s is outside the run [{start:g}, {stop:g}] s")
+            out.append(x)
+        else:
+            raise mt.err(f"window[{j}]", f"expected a number, \"start\" or \"end\", got {_type_name(x)}")
+    t0 = start if out[0] is None else out[0]
+    t1 = stop if out[1] is None else out[1]
+    if not t1 > t0:
+        raise mt.err("window", f"the window end ({t1:g}) must be after its start ({t0:g})")
+    return (out[0], out[1])
+
+
+def _parse_metric(mt: _Table, name: str, start: float, stop: float, step: float) -> MetricSpec:
+    kind = mt.string("kind", choices=METRIC_KINDS)
+    signals = mt.strings("signals")
+    minus = mt.strings_or_numbers("minus", None)
+    if minus is not None and len(minus) != len(signals):
+        raise mt.err("minus", f"has {len(minus)} entries for {len(signals)} signals")
+    divide = mt.raw("divide", None)
+    if divide is not None and not (isinstance(divide, str) or _is_number(divide)):
+        raise mt.err("divide", f"expected a signal name or a number, got {_type_name(divide)}")
+    if _is_number(divide):
+        divide = float(divide)
+        if divide == 0.0:
+            raise mt.err("divide", "cannot divide by zero")
+    reduce = mt.string("reduce", None, choices=("norm", "angle"))
+    if reduce == "norm" and len(signals) < 2:
+        raise mt.err("reduce", "needs two or more signals")
+    if reduce == "angle" and len(signals) != 2:
+        raise mt.err("reduce", f"\"angle\" needs two signals (the vector's components), got {len(signals)}")
+    window = _parse_window(mt, start, stop, step)
+    threshold = mt.number("threshold", None)
+    if kind == "settle_time":
+        if threshold is None:
+            raise mt.err("threshold", "required key is missing (kind = \"settle_time\")")
+        if not threshold > 0:
+            raise mt.err("threshold", f"must be > 0, got {threshold:g}")
+    elif threshold is not None:
+        raise mt.err("threshold", f"only used by kind = \"settle_time\", not {kind!r}")
+    wrap = mt.boolean("wrap", False)
+    mt.done(("kind", "signals", "minus", "divide", "reduce", "window", "threshold", "wrap"))
+    return MetricSpec(name=name, kind=kind, signals=signals, minus=minus, divide=divide,
+                      reduce=reduce, window=window, threshold=threshold, wrap=wrap)
+
+
+def _parse_plot(pt: _Table, index: int) -> PlotSpec:
+    file = pt.string("file")
+    if not file.lower().endswith(".png"):
+        raise pt.err("file", f"must end with .png, got {file!r}")
+    fp = Path(file)
+    if fp.is_absolute() or ".." in fp.parts:
+        raise pt.err("file", f"must be a relative path inside the output folder, got {file!r}")
+    kind = pt.string("kind", "time", choices=PLOT_KINDS)
+    title = pt.string("title", "")
+    signals = pt.strings("signals")
+    need = {"xy": 2, "xyz": 3}.get(kind)
+    if need and len(signals) != need:
+        raise pt.err("signals", f"a {kind!r} plot needs {need} signals, got {len(signals)}")
+    minus = pt.strings_or_numbers("minus", None)
+    if minus is not None and len(minus) != len(signals):
+        raise pt.err("minus", f"has {len(minus)} entries for {len(signals)} signals")
+    labels = pt.strings("labels", None)
+    if labels is not None and kind == "time" and len(labels) != len(signals):
+        raise pt.err("labels", f"has {len(labels)} entries for {len(signals)} signals")
+    xlabel = pt.string("xlabel", None)
+    ylabel = pt.string("ylabel", None)
+    overlay = pt.strings("overlay", None)
+    if overlay is not None and len(overlay) != len(signals):
+        raise pt.err("overlay", f"has {len(overlay)} entries for {len(signals)} signals")
+    hline = pt.strings_or_numbers("hline", None)
+    if hline is not None and kind != "time":
+        raise pt.err("hline", "only used by kind = \"time\" plots")
+    invert = pt.strings("invert", None)
+    allowed = ("x", "y", "z") if kind == "xyz" else ("x", "y")
+    for j, a in enumerate(invert or []):
+        if a not in allowed:
+            raise pt.err(f"invert[{j}]", f"{a!r} is not one of " + ", ".join(repr(x) for x in allowed))
+    unwrap = pt.boolean("unwrap", False)
+    if unwrap and kind != "time":
+        raise pt.err("unwrap", "only used by kind = \"time\" plots")
+    pt.done(("file", "kind", "title", "signals", "minus", "labels", "xlabel", "ylabel",
+             "overlay", "hline", "invert", "unwrap"))
+    return PlotSpec(index=index, file=file, kind=kind, title=title, signals=signals,
+                    minus=minus, labels=labels, xlabel=xlabel, ylabel=ylabel,
+                    overlay=overlay, hline=hline, invert=invert, unwrap=unwrap)
+
+
+def _parse_variant(vt: _Table, name: str, fmus: Mapping[str, FmuSpec], base_dir: Path) -> VariantSpec:
+    label = vt.string("label", name)
+    description = vt.string("description", "")
+    out: dict[str, dict[str, Any]] = {}
+    if "fmus" in vt.data:
+        ft = vt.table("fmus")
+        for key in ft.data:
+            if key not in fmus:
+                raise ft.err(key, f"unknown FMU {key!r} ({_suggest(key, fmus)}); "
+                                  "a variant can only change FMUs of [fmus]")
+            one = ft.table(key)
+            entry: dict[str, Any] = {}
+            fmu = one.string("fmu", None)
+            if fmu is not None:
+                if not fmu.strip():
+                    raise one.err("fmu", "must name a model or an .fmu file")
+                entry["fmu"] = fmu
+            entry["parameters"] = _parse_parameters(one)
+            entry["files"] = frozenset(_parse_files(one, base_dir, entry["parameters"]))
+            one.done(("fmu", "parameters", "files"))
+            out[key] = entry
+        ft.done(list(out))
+    vt.done(("label", "description", "fmus"))
+    return VariantSpec(name=name, label=label, description=description, fmus=out)
