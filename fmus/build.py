@@ -42,6 +42,9 @@ SLAVES = {
     "QuadPositionNested": "quadfmu_nested.py",
     "QuadPositionComponentwise": "quadfmu_componentwise.py",
     "QuadPositionComponentwiseRobust": "quadfmu_componentwise_robust.py",
+    "QuadRotors": "quadfmu_rotors.py",
+    "QuadSensors": "quadfmu_sensors.py",
+    "QuadWind": "quadfmu_wind.py",
 }
 
 #: the packages whose modules may run inside an FMU (tools such as this builder never do)

@@ -77,3 +77,18 @@ def inertia(name: str = "J", moments=paper.J_DIAG) -> Port:
     rows += tuple((f"{name}_{ab}", 0.0, f"inertia product {ab} [kg m2], body frame")
                   for ab in ("xy", "xz", "yz"))
     return Port(name, "Real", rows, "inertia")
+
+
+def quad(name: str, description: str, start=(0.0, 0.0, 0.0, 0.0)) -> Port:
+    """Four Real variables ``name_1`` .. ``name_4``, one per rotor."""
+    rows = tuple((f"{name}_{k}", s, description.replace(" [", f" (rotor {k}) [", 1))
+                 for k, s in zip((1, 2, 3, 4), start))
+    return Port(name, "Real", rows, "vector")
+
+
+def renamed(port: Port, prefix: str) -> Port:
+    """The same port (the same model argument or field) with ``prefix`` before each FMI
+    variable name: an output that carries what an input of the same FMU is called in the
+    model, such as a sensor's measured ``p`` (``meas_p_x``) beside its true input ``p_x``."""
+    return Port(port.name, port.type, tuple((prefix + n, s, d) for n, s, d in port.variables),
+                port.kind)

@@ -27,6 +27,8 @@ class QuadPlant(QuadfmuSlave):
         real("T_max", 0.0, "largest thrust the rotors give, commands above are clipped; 0: no limit [N]"),
         vector("tau_max", "largest |torque| per body axis, commands beyond are clipped; 0: no limit "
                           "[N m], body frame"),
+        vector("drag", "linear aerodynamic drag per unit mass on the body velocity, >= 0; 0: none (the "
+                       "paper's model) [1/s], body frame"),
     )
     INPUTS = (
         real("T", 0.0, "total thrust command along body -z, clipped to [0, T_max] [N]"),
