@@ -22,6 +22,8 @@ component:
     slope        least-squares slope dv/dt of the samples over time (e.g. an angular
                  rate, from reduce = "angle")
     integral     trapezoidal integral over time
+    value        no signal: the numbers the scenario gives in ``values`` (a published
+                 figure, say), written into metrics.json beside the computed metrics
     settle_time  the time from the window start until |v| enters and stays below
                  ``threshold`` up to the end of the window: t_j - t0 where t_j is the
                  first sample after the last one with |v| >= threshold; 0 when |v|
@@ -114,6 +116,10 @@ def _kind_value(kind: str, v: np.ndarray, t: np.ndarray, t0: float, threshold: f
 def compute_metric(spec: MetricSpec, time: np.ndarray, signal: Callable[[str], np.ndarray],
                    start: float, stop: float, step: float) -> MetricValue:
     """Compute one metric from the recorded time axis and a signal accessor."""
+    if spec.kind == "value":
+        vals = [float(x) for x in spec.values or ()]
+        return MetricValue(name=spec.name, kind=spec.kind, components=vals, vector=len(vals) > 1,
+                           labels=[str(i) for i in range(len(vals))])
     t0 = start if spec.window[0] is None else spec.window[0]
     t1 = stop if spec.window[1] is None else spec.window[1]
     tol = step * 1e-3

@@ -631,6 +631,13 @@ def _parse_window(mt: _Table, start: float, stop: float, step: float) -> tuple[f
 
 def _parse_metric(mt: _Table, name: str, start: float, stop: float, step: float) -> MetricSpec:
     kind = mt.string("kind", choices=METRIC_KINDS)
+    if kind == "value":                  # numbers written beside the computed metrics
+        values = mt.strings_or_numbers("values")
+        for j, x in enumerate(values):
+            if isinstance(x, str):
+                raise mt.err(f"values[{j}]", "expected a number, got a string")
+        mt.done(("kind", "values"))
+        return MetricSpec(name=name, kind=kind, signals=[], values=values)
     signals = mt.strings("signals")
     minus = mt.strings_or_numbers("minus", None)
     if minus is not None and len(minus) != len(signals):

@@ -59,7 +59,7 @@ from typing import Any
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 METRIC_KINDS = ("rmse", "max", "min", "final", "mean", "settle_time", "integral", "max_abs",
-                "change", "ratio", "slope")
+                "change", "ratio", "slope", "value")
 COMPARISON_OPS = ("<=", "<", ">=", ">")
 PLOT_KINDS = ("time", "xy", "xyz")
 # Keys of metrics.json that a metric name may not take.
@@ -157,6 +157,7 @@ class MetricSpec:
     window: tuple[float | None, float | None] = (None, None)   # None = start / end
     threshold: float | None = None
     wrap: bool = False
+    values: list[float] | None = None    # kind = "value": numbers given by the scenario
 
     @property
     def key(self) -> str:
