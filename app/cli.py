@@ -4,7 +4,8 @@ context: where the scenarios are, and the FMUs the builder makes (or their slave
 
     quadfmu run SCENARIO [--out DIR] [--algorithm gauss-seidel|jacobi] [--fmu-dir DIR]
                          [--in-process] [--variant NAME ...] [--no-plots]
-    quadfmu list | build --out DIR | bench | report | check | masters | export-ssp | host-env
+    quadfmu list | build --out DIR | bench | report | sim-to-real | check | masters | export-ssp
+            | host-env
 
 Exit codes: 0 when the run completed and every criterion and comparison passed; 1 when
 one failed or the run failed or diverged; 2 on bad input, reported as one line on stderr.
@@ -21,7 +22,7 @@ from quadfmu.interop import hostenv, masters, ssp
 from quadfmu.interop.compliance import command as compliance
 from quadfmu.orchestrator import command as engine
 from quadfmu.orchestrator.command import EXIT_OK, Command, model_resolver
-from quadfmu.report import comparisons
+from quadfmu.report import comparisons, sim_to_real
 
 
 def scenarios_dir():
@@ -75,6 +76,9 @@ COMMANDS: dict[str, Command] = {
     "report": Command("run the comparison scenarios and write the results section (docs/results.md)",
                       comparisons.configure,
                       lambda a: comparisons.generate(a, _resolver(a), scenarios_dir())),
+    "sim-to-real": Command("fly the AR.Drone experiment with each effect alone and all together: "
+                           "the sim-to-real table (docs/sim-to-real.md)", sim_to_real.configure,
+                           lambda a: sim_to_real.generate(a, _resolver(a), scenarios_dir())),
     "check": Command("FMI 2.0 compliance checks of FMUs", compliance.configure,
                      lambda a: compliance.command(a, built_fmus, scenarios_dir())),
     "masters": Command("compare a scenario on libcosim, Ecos and the FMU Container with our runs",

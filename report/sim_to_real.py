@@ -1,0 +1,231 @@
+"""``quadfmu sim-to-real``: which of the effects of a real vehicle account for the error of
+the paper's experiment (Section 6, Table 2)?
+
+    quadfmu sim-to-real [--out docs/sim-to-real.md] [--fig-dir docs/figures/sim-to-real]
+                        [--scenario ardrone-experiment] [--in-process | --fmu-dir DIR]
+
+Flies the scenario ``ardrone-experiment`` (the lemniscate of Section 5 through the rotors,
+the sensors and the wind) several times: once as the ideal chain (every effect off: the
+rotors the identity, the sensors exact, no drag, no wind; the paper's exact-model flight),
+once per effect with only that effect on, and once as the scenario stands (all together).
+An effect "on" has the value the scenario gives it (or the FMU's default, which is the
+model's, with its source in plant/rotors.py, plant/sensors.py, plant/wind.py); "off" is
+the model's ideal value (``IDEAL`` of each model, 0 for drag and wind). Nothing else
+changes between the runs, and every run uses the same seeds.
+
+The Markdown file holds the RMSE per axis over the steady state (the scenario's metric
+``rmse_m``, from 15 s), the largest ||e_p|| there, whether the run completed, and Table 2
+of the paper, with the error plots in ``FIG_DIR``: the position error per axis of the
+ideal chain, of each effect alone and of all together, and the RMSE per axis as bars
+beside Table 2.
+
+Exit code 0 when the document was written (a run that diverges is a result, reported in
+the table), 2 on bad input.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from quadfmu.plant import rotors as rotors_model
+from quadfmu.plant import sensors as sensors_model
+
+SCENARIO = "ardrone-experiment"
+#: Table 2 of the paper: RMSE of the experiment per axis, m
+TABLE2 = (0.0373, 0.0580, 0.0189)
+#: the metrics read from each run
+RMSE, MAX_STEADY = "rmse_m", "max_error_steady_m"
+
+
+def _expand(fmu: str, params: dict) -> dict:
+    """{'fmu.var': value} with 3-vectors spread over the FMU's _x, _y, _z variables."""
+    out = {}
+    for k, v in params.items():
+        if isinstance(v, (tuple, list)):
+            out.update({f"{fmu}.{k}_{a}": float(x) for a, x in zip("xyz", v)})
+        else:
+            out[f"{fmu}.{k}"] = v
+    return out
+
+
+#: the ideal value of every parameter an effect switches (the models' IDEAL, no drag, no wind)
+IDEAL = {
+    **_expand("rotors", rotors_model.IDEAL),
+    **_expand("sensors", sensors_model.IDEAL),
+    **_expand("plant", {"drag": (0.0, 0.0, 0.0)}),
+    **_expand("wind", {"b0": (0.0, 0.0, 0.0), "u_mean": (0.0, 0.0, 0.0), "sigma_gust": (0.0, 0.0, 0.0)}),
+}
+
+
+def _keys(fmu: str, *names: str) -> tuple:
+    return tuple(k for k in IDEAL if any(k == f"{fmu}.{n}" or k.startswith(f"{fmu}.{n}_") for n in names))
+
+
+#: the models' defaults, for a parameter the scenario does not set
+DEFAULTS = {**_expand("rotors", rotors_model.DEFAULTS), **_expand("sensors", sensors_model.DEFAULTS)}
+
+#: (label, the parameters that keep the scenario's values, the rest set to IDEAL[, a factor
+#: on the kept values: the sensitivity to an assumed figure])
+EFFECTS = (
+    ("motor lag", _keys("rotors", "t_motor")),
+    ("rotor limits and PWM", _keys("rotors", "f_max", "pwm_levels")),
+    ("rotors (lag, limits, PWM)", _keys("rotors", "t_motor", "f_max", "pwm_levels")),
+    ("sensor noise", _keys("sensors", "sigma_p", "sigma_att", "sigma_w")),
+    ("latency", _keys("sensors", "latency", "gyro_latency")),
+    ("velocity estimation", _keys("sensors", "velocity")),
+    ("gyro bias", _keys("sensors", "gyro_bias")),
+    ("drag", _keys("plant", "drag")),
+    ("wind", _keys("wind", "b0", "u_mean", "sigma_gust")),
+    ("motor lag x 0.4", _keys("rotors", "t_motor"), 0.4),
+    ("motor lag x 0.4 with limits and PWM", _keys("rotors", "t_motor", "f_max", "pwm_levels"), 0.4),
+    ("drag x 0.5", _keys("plant", "drag"), 0.5),
+    ("drag x 2", _keys("plant", "drag"), 2.0),
+)
+
+#: the parameters a factor scales (the others of an effect's set keep their values)
+SCALED = ("rotors.t_motor", "plant.drag_x", "plant.drag_y", "plant.drag_z")
+
+
+def _with(sc, keep: tuple | None, factor: float = 1.0):
+    """The scenario with every IDEAL parameter not in ``keep`` set to its ideal value and the
+    kept ones of SCALED multiplied by ``factor`` (``keep=None``: the scenario as it stands)."""
+    if keep is None:
+        return sc
+    for key, value in IDEAL.items():
+        fmu, var = key.split(".", 1)
+        params = sc.fmus[fmu].parameters
+        if key not in keep:
+            params[var] = value
+        elif factor != 1.0 and key in SCALED:
+            params[var] = factor * float(params.get(var, DEFAULTS.get(key, 0.0)))
+    return sc
+
+
+def _rows(path: Path, resolver, in_process: bool):
+    from quadfmu.orchestrator import load_scenario, run_scenario
+
+    cases = [("ideal chain (every effect off)", (), 1.0)]
+    cases += [(f"{e[0]} alone", e[1], e[2] if len(e) > 2 else 1.0) for e in EFFECTS]
+    cases.append(("all together (the scenario)", None, 1.0))
+    rows = []
+    for label, keep, factor in cases:
+        sc = _with(load_scenario(path), keep, factor)
+        res = run_scenario(sc, resolver=resolver, in_process=in_process, plots=False)
+        m = res.metrics
+        status = res.status.value if hasattr(res.status, "value") else str(res.status)
+        rmse = list(m[RMSE].components) if RMSE in m else [math.nan] * 3
+        peak = m[MAX_STEADY].value if MAX_STEADY in m else math.nan
+        print(f"{label:<40} {status:<10} RMSE {', '.join(f'{x:.4g}' for x in rmse)} m", flush=True)
+        rows.append({"label": label, "status": status, "rmse": rmse, "peak": peak, "result": res,
+                     "message": res.message or ""})
+    return rows
+
+
+def _num(x: float) -> str:
+    return "—" if not math.isfinite(x) else f"{x:.4f}"
+
+
+def _error_figure(rows, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    for row in rows:
+        res = row["result"]
+        if row["status"] != "completed":
+            continue
+        strong = row["label"].startswith(("ideal", "all", "drag"))
+        for i, a in enumerate("xyz"):
+            e = res.signal(f"plant.p_{a}") - res.signal(f"reference.p_d_{a}")
+            axes[i].plot(res.time, e, lw=1.2 if strong else 0.6, alpha=1.0 if strong else 0.5,
+                         label=row["label"])
+    for i, a in enumerate("xyz"):
+        axes[i].set_ylabel(f"e_{a} [m]")
+        axes[i].set_ylim(-0.2, 0.2)
+        axes[i].grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    axes[0].set_title("Position error p - p_d per effect (runs that completed; |e| clipped at 0.2 m in the plot)")
+    axes[0].legend(fontsize=6, ncol=3, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _bar_figure(rows, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = [r["label"] for r in rows] + ["Table 2 (experiment)"]
+    values = np.array([r["rmse"] if r["status"] == "completed" else [np.nan] * 3 for r in rows]
+                      + [list(TABLE2)])
+    fig, ax = plt.subplots(figsize=(10, 5))
+    y = np.arange(len(labels))
+    for i, a in enumerate("xyz"):
+        ax.barh(y + (i - 1) * 0.27, values[:, i], height=0.27, label=f"RMSE {a}")
+    ax.set_yticks(y, labels, fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlabel("RMSE from 15 s [m] (a run that diverged has no bar)")
+    ax.set_title("Sim-to-real: RMSE per axis with each effect alone, all together, and the experiment")
+    ax.legend()
+    ax.grid(True, axis="x", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _document(rows, sc_name: str, out: Path, figs: list[Path]) -> str:
+    lines = ["# Sim-to-real: the effects behind the experiment's error", "",
+             f"Generated by `quadfmu sim-to-real` from the scenario `scenarios/{sc_name}.toml`: the",
+             "lemniscate flight of Section 5 through the QuadRotors, QuadSensors and QuadWind FMUs, with",
+             "each effect alone (the others at their ideal values), all together, the ideal chain and the",
+             "experiment's Table 2. RMSE per axis over the steady state (from 15 s, the scenario's",
+             "`rmse_m`), the largest ||e_p|| from 15 s, and whether the run completed. Where each",
+             "effect's figure comes from: README, \"Section 6 in simulation\".", "",
+             "| case | RMSE x [m] | RMSE y [m] | RMSE z [m] | max ‖e_p‖ from 15 s [m] | run |",
+             "|---|---|---|---|---|---|"]
+    for r in rows:
+        ok = r["status"] == "completed"
+        cells = [_num(x) if ok else "—" for x in r["rmse"]] + [_num(r["peak"]) if ok else "—"]
+        run = r["status"] if ok else f"{r['status']}: {r['message'][:120]}".replace("|", "/")
+        lines.append(f"| {r['label']} | " + " | ".join(cells) + f" | {run} |")
+    lines.append("| Table 2 (AR.Drone 2.0 experiment) | " + " | ".join(f"{x:.4f}" for x in TABLE2)
+                 + " | — | measured |")
+    lines.append("")
+    for f in figs:
+        rel = os.path.relpath(f.resolve(), out.parent.resolve())
+        lines.append(f"![{f.stem}]({Path(rel).as_posix()})")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def generate(args, resolver, scenarios_dir) -> int:
+    from quadfmu.orchestrator.command import resolve_scenario_path
+
+    path = resolve_scenario_path(args.scenario, scenarios_dir)
+    rows = _rows(Path(path), resolver, args.in_process)
+    out = Path(args.out)
+    fig_dir = Path(args.fig_dir)
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    figs = [fig_dir / "position_error.png", fig_dir / "rmse.png"]
+    _error_figure(rows, figs[0])
+    _bar_figure(rows, figs[1])
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(_document(rows, Path(path).stem, out, figs))
+    print(f"wrote {out} and the figures in {fig_dir}")
+    return 0
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", type=Path, default=Path("docs/sim-to-real.md"),
+                   help="Markdown file (default docs/sim-to-real.md)")
+    p.add_argument("--fig-dir", type=Path, default=Path("docs/figures/sim-to-real"),
+                   help="folder for the figures (default docs/figures/sim-to-real)")
+    p.add_argument("--scenario", default=SCENARIO, help=f"the scenario to vary (default {SCENARIO})")
+    from quadfmu.orchestrator.command import add_model_options
+    add_model_options(p)
