@@ -1,7 +1,8 @@
 """FMI 2.0 compliance of every FMU the project builds, and of the checks themselves.
 
 Every check of ``quadfmu check`` runs on every built FMU (the baselines included),
-fed with the inputs of the lemniscate scenario. Each check is also run on small
+fed with the inputs of the lemniscate scenario, or, for the FMUs that scenario does not
+have (rotors, sensors, wind), of the AR.Drone experiment. Each check is also run on small
 FMUs built here with one defect each, and must fail on exactly that defect; a
 well-made FMU of the same size passes them all.
 """
@@ -22,6 +23,7 @@ pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[1]
 LEMNISCATE = ROOT / "scenarios" / "lemniscate.toml"
+ARDRONE = ROOT / "scenarios" / "ardrone-experiment.toml"
 STEPS = 1500          # 15 s: take-off, position control and the start of the lemniscate
 
 
@@ -36,8 +38,11 @@ def built(quad_fmus):
 @pytest.fixture(scope="session")
 def results(built):
     fmus = dict(built)
-    stimuli = check.stimuli_for_scenario({k: Path(v) for k, v in fmus.items()}, LEMNISCATE, None, STEPS,
-                                         lambda: fmus)
+    paths = {k: Path(v) for k, v in fmus.items()}
+    stimuli = check.stimuli_for_scenario(paths, LEMNISCATE, None, STEPS, lambda: fmus)
+    rest = {k: p for k, p in paths.items() if k not in stimuli}
+    if rest:
+        stimuli.update(check.stimuli_for_scenario(rest, ARDRONE, None, STEPS, lambda: fmus))
     res = check.run_checks(fmus, check.CHECKS, stimuli, n_steps=STEPS)
     return {(r.fmu, r.check): r for r in res}
 
@@ -56,12 +61,15 @@ def test_built_fmu_passes(results, built, name, which):
     assert r.status == "pass", f"{name} {which}: {r.detail}"
 
 
-def test_lemniscate_stimuli_reach_every_fmu(results):
+def test_scenario_stimuli_reach_every_fmu(results):
     """Each built FMU is fed either its own instance's inputs or, for the baselines,
-    the inputs of the instance with the same port set - never the generic stimulus."""
+    the inputs of the instance with the same port set - never the generic stimulus: the
+    lemniscate's, and the AR.Drone experiment's for the FMUs that only it has."""
+    only_ardrone = {"QuadRotors", "QuadSensors", "QuadWind"}
     for (name, which), r in results.items():
         if which == "lifecycle":
-            assert "scenario lemniscate" in r.detail, f"{name}: {r.detail}"
+            want = "scenario ardrone-experiment" if name in only_ardrone else "scenario lemniscate"
+            assert want in r.detail, f"{name}: {r.detail}"
 
 
 # --------------------------------------------------------------------------- defect FMUs

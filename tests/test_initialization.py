@@ -30,7 +30,8 @@ pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
 FEEDTHROUGH = {"QuadPositionController", "QuadAttitudeController", "QuadPositionNested",
-               "QuadPositionComponentwise", "QuadPositionComponentwiseRobust"}
+               "QuadPositionComponentwise", "QuadPositionComponentwiseRobust", "QuadRotors",
+               "QuadSensors"}
 
 
 def _instance(path: Path, tmp_path: Path, name: str) -> tuple[FMU2Slave, dict]:
