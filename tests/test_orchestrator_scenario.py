@@ -250,3 +250,17 @@ def test_cli_fmu_refusing_its_parameter_is_bad_input(tmp_path, fx_fmus):
     assert lines[0].startswith("s.toml: fmus.p: p: fmi2ExitInitializationMode returned fmi2Fatal: ")
     assert lines[0].endswith("invalid parameter 'limit': must be > 0, got -2.0")
     assert (tmp_path / "o" / "metrics.json").is_file()
+
+
+def test_a_value_metric_holds_the_given_numbers_and_nothing_else():
+    sc = parse(metrics={"table2": {"kind": "value", "values": [0.0373, 0.058, 0.0189]}})
+    from quadfmu.orchestrator.metrics import compute_metric
+    import numpy as np
+    m = compute_metric(sc.metrics["table2"], np.array([0.0, 0.5, 1.0]), lambda n: None, 0.0, 1.0, 0.01)
+    assert m.value == [0.0373, 0.058, 0.0189] and m.vector and sc.metrics["table2"].signals == []
+    assert error_of(metrics={"t": {"kind": "value"}}) == \
+        "scenarios/x.toml: metrics.t.values: required key is missing"
+    assert error_of(metrics={"t": {"kind": "value", "values": [1.0, "a.x"]}}) == \
+        "scenarios/x.toml: metrics.t.values[1]: expected a number, got a string"
+    assert "metrics.t.signals: unknown key" in error_of(
+        metrics={"t": {"kind": "value", "values": [1.0], "signals": ["a.x"]}})
