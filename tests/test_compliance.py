@@ -24,6 +24,8 @@ pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[1]
 LEMNISCATE = ROOT / "scenarios" / "lemniscate.toml"
 ARDRONE = ROOT / "scenarios" / "ardrone-experiment.toml"
+#: the FMUs that only the AR.Drone experiment has
+ONLY_ARDRONE = ("QuadRotors", "QuadSensors", "QuadWind")
 STEPS = 1500          # 15 s: take-off, position control and the start of the lemniscate
 
 
@@ -40,9 +42,8 @@ def results(built):
     fmus = dict(built)
     paths = {k: Path(v) for k, v in fmus.items()}
     stimuli = check.stimuli_for_scenario(paths, LEMNISCATE, None, STEPS, lambda: fmus)
-    rest = {k: p for k, p in paths.items() if k not in stimuli}
-    if rest:
-        stimuli.update(check.stimuli_for_scenario(rest, ARDRONE, None, STEPS, lambda: fmus))
+    only = {k: p for k, p in paths.items() if k in ONLY_ARDRONE}
+    stimuli.update(check.stimuli_for_scenario(only, ARDRONE, None, STEPS, lambda: fmus))
     res = check.run_checks(fmus, check.CHECKS, stimuli, n_steps=STEPS)
     return {(r.fmu, r.check): r for r in res}
 
@@ -65,10 +66,9 @@ def test_scenario_stimuli_reach_every_fmu(results):
     """Each built FMU is fed either its own instance's inputs or, for the baselines,
     the inputs of the instance with the same port set - never the generic stimulus: the
     lemniscate's, and the AR.Drone experiment's for the FMUs that only it has."""
-    only_ardrone = {"QuadRotors", "QuadSensors", "QuadWind"}
     for (name, which), r in results.items():
         if which == "lifecycle":
-            want = "scenario ardrone-experiment" if name in only_ardrone else "scenario lemniscate"
+            want = "scenario ardrone-experiment" if name in ONLY_ARDRONE else "scenario lemniscate"
             assert want in r.detail, f"{name}: {r.detail}"
 
 
