@@ -331,7 +331,12 @@ def test_independent_checkers_run_each_fmu_in_a_clean_environment_and_agree(load
     a = np.genfromtxt(tmp_path / "fc.csv", delimiter=",", names=True)
     b = np.genfromtxt(tmp_path / "fs.csv", delimiter=",", names=True)
     assert a.dtype.names == b.dtype.names and len(a) == len(b) == 201
-    # the two hosts count time differently (last bits); the FMUs' outputs are identical
+    # the two hosts count time differently (last bits); the FMUs' outputs are identical, except
+    # where they are full-precision numbers (the sensors' noise: fmusim writes 16 significant
+    # digits, fmuCheck 17) or depend on the step the host passes (the sensors' velocity estimate
+    # divides by it): there they agree to 1e-14 of max(1, max |x|)
     assert np.abs(a["time"] - b["time"]).max() <= 1e-12
     for col in a.dtype.names[1:]:
-        assert np.array_equal(a[col], b[col]), col
+        scale = max(1.0, float(np.abs(a[col]).max()))
+        assert np.array_equal(a[col], b[col]) or (
+            name == "QuadSensors" and np.abs(a[col] - b[col]).max() <= 1e-14 * scale), col
