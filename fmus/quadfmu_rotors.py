@@ -1,4 +1,6 @@
 """FMU adapter of the four rotors between the controllers and the plant (quadfmu.plant.rotors)."""
+from pythonfmu.enums import Fmi2Status
+
 from quadfmu.fmus.ports import Port, quad, real, renamed, scalar, vector
 from quadfmu.fmus.slave import QuadfmuSlave
 from quadfmu.plant.rotors import CONFIGS, DEFAULTS, PWM_LAWS, RotorSet
@@ -45,3 +47,18 @@ class QuadRotors(QuadfmuSlave):
     def compute(self):
         self._call(self.time, 0.0)
         self._publish(self.model)
+
+    def commit(self, h):
+        # the outputs of a sample are computed before the host says how long it is held
+        # (a get may precede doStep), so they assume the parameter h; say so once if it differs
+        m = self.model
+        if abs(h - m.h) > 1e-9 * m.h and not getattr(self, "_h_warned", False):
+            self._h_warned = True
+            self.log(f"{self.instance_name}: communication step {h:.6g} s differs from the parameter "
+                     f"h = {m.h:.6g} s: the realised T and tau are the means over h, the lag advances "
+                     "by the step (set h to the step size)", Fmi2Status.warning)
+        super().commit(h)
+
+    def _initialize(self, report):
+        self._h_warned = False
+        super()._initialize(report)
