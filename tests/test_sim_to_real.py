@@ -276,3 +276,22 @@ def test_the_experiment_runs_and_writes_its_rmse_beside_table_2(tmp_path, capsys
     passed = {c["name"]: c["passed"] for c in doc["criteria"]}
     assert passed["bounds: ||u_sat|| <= k_min at every step"]
     assert passed["bounds: T >= 0"]
+
+
+def test_the_plants_drag_parameter_reaches_the_model(quad_fmus, tmp_path):
+    """QuadPlant's drag_x, drag_y, drag_z are the model's drag: the FMU coasting with T = m g
+    follows QuadrotorPlant(drag=...) bit for bit, and the velocity decays."""
+    from quadfmu.plant.dynamics import QuadrotorPlant
+    d, v0 = (0.5, 0.3, 0.2), (2.0, -1.0, 0.5)
+    params = {"ground": False, "p0_z": -10.0, "v0_x": v0[0], "v0_y": v0[1], "v0_z": v0[2],
+              "drag_x": d[0], "drag_y": d[1], "drag_z": d[2]}
+    fmu = Instance(quad_fmus["QuadPlant"], tmp_path, "plant", params)
+    model = QuadrotorPlant(ground=False, p0=(0.0, 0.0, -10.0), v0=v0, drag=d)
+    T = 0.55 * 9.81
+    for _ in range(100):
+        fmu.step({"T": T})
+        model.step(H, T)
+    got = fmu.get(["p_x", "p_y", "p_z", "v_x", "v_y", "v_z"])
+    fmu.close()
+    assert got == [*model.p, *model.v]
+    assert all(abs(v) < abs(v0_i) for v, v0_i in zip(model.v, v0))
