@@ -9,7 +9,9 @@ round) so that every engine sees the same machine load:
 * ``dask_local_2``: a 2-worker Dask LocalCluster (when dask.distributed is installed).
 
 Each engine's time is the wall time of the whole sweep (worker start-up and FMU loading
-included: what a user waits for). The figures are medians over the rounds, and ratios of
+included: what a user waits for); its CPU time per run is the CPU time of this process and
+of the processes it started and that ended (the workers, the cluster), over the sweep,
+divided by the runs: what the engine spends on a run besides waiting for a core. The figures are medians over the rounds, and ratios of
 medians: ``processes_2 / serial`` and ``dask_local_2 / processes_2`` of the runs per
 second. Every engine must give the same rows (checked, reported as ``same_rows``).
 
@@ -27,6 +29,7 @@ machine offered in that round, whatever the sweep does.
 from __future__ import annotations
 
 import multiprocessing
+import resource
 import shutil
 import statistics
 import tempfile
@@ -52,6 +55,13 @@ def _have_dask() -> bool:
     except ImportError:
         return False
     return True
+
+
+def _cpu_s() -> float:
+    """CPU seconds of this process and of its children that have ended (worker processes,
+    a LocalCluster's nannies and their workers, once they have exited)."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def _burn(n: int) -> int:
@@ -116,6 +126,7 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
     out: dict[str, Any] = {"scenario": str(scenario), "runs_per_round": n, "rounds": rounds,
                            "design": prep.design.describe(), "engines": {}, "cpu_burn": []}
     walls: dict[str, list[float]] = {}
+    cpus: dict[str, list[float]] = {}
     rows_of: dict[str, dict] = {}
     per_run: dict[str, list[float]] = {"reuse": [], "fresh": []}
     outside: dict[str, list[float]] = {"reuse": [], "fresh": []}
@@ -127,8 +138,10 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
                 if dask is not None and not _have_dask():
                     out["engines"][label] = {"skipped": "dask.distributed is not installed"}
                     continue
+                cpu0 = _cpu_s()
                 res = run_sweep(prep, tmp / label, workers=workers, dask=dask, plots=False,
                                 progress=False, note=lambda m: None, overwrite=True)
+                cpus.setdefault(label, []).append(_cpu_s() - cpu0)
                 if res.not_executed or res.ran != n:
                     raise RuntimeError(f"{label}: {res.not_executed} of {n} runs not executed")
                 walls.setdefault(label, []).append(res.wall_s)
@@ -147,7 +160,8 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
             shutil.rmtree(tmp, ignore_errors=True)
     for label, w in walls.items():
         med = statistics.median(w)
-        out["engines"][label] = {"wall_s_median": med, "wall_s_all": w, "runs_per_s": n / med}
+        out["engines"][label] = {"wall_s_median": med, "wall_s_all": w, "runs_per_s": n / med,
+                                 "cpu_s_per_run_median": statistics.median(cpus[label]) / n}
     labels = list(rows_of)
     if out.get("same_rows") is None:
         out["same_rows"] = all(rows_of[lab] == rows_of[labels[0]] for lab in labels[1:]) if labels else None
@@ -171,12 +185,13 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
 def format_bench(res: Mapping[str, Any]) -> str:
     lines = [f"{res['scenario']}: {res['rounds']} rounds of {res['runs_per_round']} runs per engine "
              f"({'; '.join(res['design'])}); medians over the rounds",
-             f"  {'engine':<14} {'wall [s]':>9} {'runs/s':>8}"]
+             f"  {'engine':<14} {'wall [s]':>9} {'runs/s':>8} {'CPU s/run':>10}"]
     for label, e in res["engines"].items():
         if "skipped" in e:
             lines.append(f"  {label:<14} skipped: {e['skipped']}")
         else:
-            lines.append(f"  {label:<14} {e['wall_s_median']:9.2f} {e['runs_per_s']:8.3f}")
+            lines.append(f"  {label:<14} {e['wall_s_median']:9.2f} {e['runs_per_s']:8.3f} "
+                         f"{e['cpu_s_per_run_median']:10.3f}")
     if "reuse" in res:
         r = res["reuse"]
         lines.append(f"  reuse, {r['runs_each']} runs each, alternately in this process: median run "
