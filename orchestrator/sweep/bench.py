@@ -11,7 +11,9 @@ round) so that every engine sees the same machine load:
 Each engine's time is the wall time of the whole sweep (worker start-up and FMU loading
 included: what a user waits for); its CPU time per run is the CPU time of this process and
 of the processes it started and that ended (the workers, the cluster), over the sweep,
-divided by the runs: what the engine spends on a run besides waiting for a core. The figures are medians over the rounds, and ratios of
+divided by the runs: what the engine spends on a run besides waiting for a core. A Dask
+sweep's start and stop (connecting, starting and closing a LocalCluster) are also reported
+alone, with the rate the runs had without them. The figures are medians over the rounds, and ratios of
 medians: ``processes_2 / serial`` and ``dask_local_2 / processes_2`` of the runs per
 second. Every engine must give the same rows (checked, reported as ``same_rows``).
 
@@ -127,6 +129,7 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
                            "design": prep.design.describe(), "engines": {}, "cpu_burn": []}
     walls: dict[str, list[float]] = {}
     cpus: dict[str, list[float]] = {}
+    overheads: dict[str, list[float]] = {}
     rows_of: dict[str, dict] = {}
     per_run: dict[str, list[float]] = {"reuse": [], "fresh": []}
     outside: dict[str, list[float]] = {"reuse": [], "fresh": []}
@@ -142,6 +145,7 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
                 res = run_sweep(prep, tmp / label, workers=workers, dask=dask, plots=False,
                                 progress=False, note=lambda m: None, overwrite=True)
                 cpus.setdefault(label, []).append(_cpu_s() - cpu0)
+                overheads.setdefault(label, []).append(res.start_s + res.stop_s)
                 if res.not_executed or res.ran != n:
                     raise RuntimeError(f"{label}: {res.not_executed} of {n} runs not executed")
                 walls.setdefault(label, []).append(res.wall_s)
@@ -161,7 +165,10 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
     for label, w in walls.items():
         med = statistics.median(w)
         out["engines"][label] = {"wall_s_median": med, "wall_s_all": w, "runs_per_s": n / med,
-                                 "cpu_s_per_run_median": statistics.median(cpus[label]) / n}
+                                 "cpu_s_per_run_median": statistics.median(cpus[label]) / n,
+                                 "start_stop_s_median": statistics.median(overheads[label]),
+                                 "runs_per_s_without_start_stop": n / statistics.median(
+                                     [a - b for a, b in zip(w, overheads[label])])}
     labels = list(rows_of)
     if out.get("same_rows") is None:
         out["same_rows"] = all(rows_of[lab] == rows_of[labels[0]] for lab in labels[1:]) if labels else None
@@ -185,13 +192,15 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
 def format_bench(res: Mapping[str, Any]) -> str:
     lines = [f"{res['scenario']}: {res['rounds']} rounds of {res['runs_per_round']} runs per engine "
              f"({'; '.join(res['design'])}); medians over the rounds",
-             f"  {'engine':<14} {'wall [s]':>9} {'runs/s':>8} {'CPU s/run':>10}"]
+             f"  {'engine':<14} {'wall [s]':>9} {'runs/s':>8} {'CPU s/run':>10} {'start+stop [s]':>15} "
+             f"{'runs/s without':>15}"]
     for label, e in res["engines"].items():
         if "skipped" in e:
             lines.append(f"  {label:<14} skipped: {e['skipped']}")
         else:
             lines.append(f"  {label:<14} {e['wall_s_median']:9.2f} {e['runs_per_s']:8.3f} "
-                         f"{e['cpu_s_per_run_median']:10.3f}")
+                         f"{e['cpu_s_per_run_median']:10.3f} {e['start_stop_s_median']:15.2f} "
+                         f"{e['runs_per_s_without_start_stop']:15.3f}")
     if "reuse" in res:
         r = res["reuse"]
         lines.append(f"  reuse, {r['runs_each']} runs each, alternately in this process: median run "

@@ -100,9 +100,11 @@ class SweepResult:
     skipped: int                     # points already in runs.csv (--resume)
     not_executed: int                # rows with executed = false among the design's rows
     interrupted: bool
-    wall_s: float
+    wall_s: float                    # the engine's start (a Dask cluster), the runs, its stop
     engine: str
     summary: dict | None = None
+    start_s: float = 0.0             # connecting to Dask / starting the LocalCluster
+    stop_s: float = 0.0              # closing the Dask client (and the LocalCluster)
     parquet: bool = False
     notes: list[str] = field(default_factory=list)
 
@@ -133,7 +135,9 @@ def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
     job = dataclasses.replace(prep.job, job_id=f"{prep.job.job_id}-{'reuse' if reuse else 'fresh'}",
                               options={**prep.job.options, "reuse": reuse})
     # everything that can refuse (a Dask scheduler, runs.csv) before anything is written
+    t_start = time.perf_counter()
     conn = engines.DaskConnection(dask, workers) if dask is not None else None
+    start_s = time.perf_counter() - t_start
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
         rowfile = RowFile(csv_path, layout, resume=resume and not overwrite)
@@ -177,16 +181,19 @@ def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
         if bar:
             bar.close()
         rowfile.close()
+        t_stop = time.perf_counter()
         if conn is not None:
             conn.close()
-    wall = time.perf_counter() - t0
+        stop_s = time.perf_counter() - t_stop
+    wall = time.perf_counter() - t0 + start_s
     rows = [r for rid, r in rowfile.rows.items() if rid in design_ids]
     parquet = write_parquet(out_dir / "runs.parquet", layout, sorted(rows, key=lambda r: r["run_id"]))
     if interrupted:
         raise KeyboardInterrupt
     result = SweepResult(out_dir=out_dir, rows=rows, ran=ran, skipped=len(prep.points) - len(todo),
                          not_executed=sum(1 for r in rows if not r["executed"]),
-                         interrupted=False, wall_s=wall, engine=engine, parquet=parquet)
+                         interrupted=False, wall_s=wall, engine=engine, parquet=parquet,
+                         start_s=start_s, stop_s=stop_s)
     info = {"engine": engine, "runs this time": ran, "wall s": round(wall, 3),
             "runs/s": round(ran / wall, 3) if wall > 0 and ran else None}
     if result.skipped:
