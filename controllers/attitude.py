@@ -30,62 +30,94 @@ or by the exact solution of (79) (see controllers/gains.py).
 """
 from __future__ import annotations
 
-from operator import itemgetter
+from typing import Iterator
 
 from quadfmu import paper
-from quadfmu.plant.kinematics import (cross, matTvec, matvec, qconj, qmul, rotation, transpose)
+from quadfmu.plant.kinematics import (Mat3, Quat, Vec3, cross, matTvec, matvec, qconj, qmul, rotation,
+                                      transpose)
 from quadfmu.plant.validation import ParameterError, inertia, nonnegative, positive
 from .gains import ATTITUDE_CONVERSIONS, attitude_gains
 
 
-class AttitudeCommand(tuple):
+class AttitudeCommand:
     """One sample of the attitude law: the torque (61) and what it was computed from.
-    It is the tuple ``(tau, e_q, e_w)``, with the integrator and the sign as attributes."""
+    It unpacks, indexes and compares as the triple ``(tau, e_q, e_w)``; the integrator and
+    the sign are attributes."""
 
-    def __new__(cls, tau, e_q, e_w, q_i, sigma):
-        self = tuple.__new__(cls, (tau, e_q, e_w))
+    def __init__(self, tau: Vec3, e_q: Quat, e_w: Vec3, q_i: Vec3, sigma: float) -> None:
+        self.tau = tau            # torque (61), body frame, N m
+        self.e_q = e_q            # error quaternion q_d^-1 (x) q (57), scalar last
+        self.e_w = e_w            # rate error w - R~ w_d (58), body frame, rad/s
         self.q_i = q_i            # the integrator (64) at the sample
         self.sigma = sigma        # the sign (65) in effect (0 while disabled before t0)
-        return self
 
-    tau = property(itemgetter(0), doc="torque (61), body frame, N m")
-    e_q = property(itemgetter(1), doc="error quaternion q_d^-1 (x) q (57), scalar last")
-    e_w = property(itemgetter(2), doc="rate error w - R~ w_d (58), body frame, rad/s")
+    def _triple(self) -> tuple[Vec3, Quat, Vec3]:
+        return (self.tau, self.e_q, self.e_w)
+
+    def __iter__(self) -> Iterator[tuple[float, ...]]:
+        return iter(self._triple())
+
+    def __getitem__(self, i: int) -> tuple[float, ...]:
+        return self._triple()[i]
+
+    def __len__(self) -> int:
+        return 3
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, AttitudeCommand):
+            return self._triple() == other._triple()
+        return isinstance(other, tuple) and self._triple() == other
+
+    def __repr__(self) -> str:
+        return f"AttitudeCommand(tau={self.tau!r}, e_q={self.e_q!r}, e_w={self.e_w!r}, q_i={self.q_i!r}, sigma={self.sigma!r})"
 
 
 class BacksteppingAttitudeController:
-    def __init__(self, J=paper.J, g=paper.G, Q_q=paper.Q_Q, Q_w=paper.Q_W, Q_qi=paper.Q_QI,
-                 R_q=paper.R_Q, k1=paper.K1, conversion="paper", use_integral=True):
-        self.J = inertia(J)[0]
+    q_i: Vec3
+    tau_n: Vec3
+    sigma: float
+    _q_ve: Vec3
+    _sigma_next: float
+
+    def __init__(self, J: object = paper.J, g: float = paper.G, Q_q: object = paper.Q_Q,
+                 Q_w: object = paper.Q_W, Q_qi: object = paper.Q_QI, R_q: object = paper.R_Q,
+                 k1: float = paper.K1, conversion: str = "paper", use_integral: bool = True) -> None:
+        self.J: Mat3 = inertia(J)[0]
         self.g = positive("g", g)
         self.k1 = nonnegative("k1", k1)
         if conversion not in ATTITUDE_CONVERSIONS:
             raise ParameterError("conversion", f"must be one of {ATTITUDE_CONVERSIONS}, got {conversion!r}")
-        self.gains = attitude_gains(Q_q, Q_w, Q_qi, R_q, conversion)
+        G = self.gains = attitude_gains(Q_q, Q_w, Q_qi, R_q, conversion)
+        # K_w, K_q, K_i as plain float 3-vectors, for the 100 Hz path
+        self._k_w: Vec3 = (float(G.k_w[0]), float(G.k_w[1]), float(G.k_w[2]))
+        self._k_q: Vec3 = (float(G.k_q[0]), float(G.k_q[1]), float(G.k_q[2]))
+        self._k_i: Vec3 = (float(G.k_i[0]), float(G.k_i[1]), float(G.k_i[2]))
         self.use_integral = bool(use_integral)
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         self.q_i = (0.0, 0.0, 0.0)
         self.tau_n = (0.0, 0.0, 0.0)   # tau_n of the last computed sample: the e_w_dot (62) it asks for
         self.sigma = 0.0          # 0: not latched yet; else sgn(q4e(t0)), latched by advance
         self._q_ve = (0.0, 0.0, 0.0)
         self._sigma_next = 0.0    # the sign the last computed sample used (0 while disabled)
 
-    def state(self) -> list:
+    def state(self) -> list[float]:
         return [*self.q_i, self.sigma, *self._q_ve, self._sigma_next]
 
-    def set_state(self, state):
-        self.q_i = tuple(float(x) for x in state[0:3])
-        self.sigma = float(state[3])
-        self._q_ve = tuple(float(x) for x in state[4:7])
-        self._sigma_next = float(state[7]) if len(state) > 7 else self.sigma
+    def set_state(self, state: object) -> None:
+        s = [float(x) for x in state]  # type: ignore[attr-defined]
+        self.q_i = (s[0], s[1], s[2])
+        self.sigma = s[3]
+        self._q_ve = (s[4], s[5], s[6])
+        self._sigma_next = s[7] if len(s) > 7 else self.sigma
 
-    def error(self, q, q_d):
+    def error(self, q: Quat, q_d: Quat) -> Quat:
         """e_q = q_d^-1 (x) q (57, corrected in docs/ERRATA.md)."""
         return qmul(qconj(q_d), q)
 
-    def compute(self, q, w, q_d, w_d, w_d_dot, K_delta, K_delta_dot, a_d, j_d, enable=True):
+    def compute(self, q: Quat, w: Vec3, q_d: Quat, w_d: Vec3, w_d_dot: Vec3, K_delta: Vec3,
+                K_delta_dot: Vec3, a_d: Vec3, j_d: Vec3, enable: bool = True) -> AttitudeCommand:
         """One sample for the inputs at t (the controller's state is not changed): the
         torque tau (61), body frame, N m, as an :class:`AttitudeCommand` (which unpacks as
         ``tau, e_q, e_w``)."""
@@ -105,8 +137,7 @@ class BacksteppingAttitudeController:
         if sigma == 0.0:          # (65): t0 is the first active sample, latched by advance
             sigma = 1.0 if q4e >= 0.0 else -1.0
         self._sigma_next = sigma
-        G = self.gains
-        k_w, k_q, k_i = G.k_w, G.k_q, G.k_i
+        k_w, k_q, k_i = self._k_w, self._k_q, self._k_i
         q_i = self.q_i
 
         # (59): q_ve_dot = 1/2 (q4e I + [q_ve x]) e_w, q4e_dot = -1/2 q_ve . e_w
@@ -128,22 +159,34 @@ class BacksteppingAttitudeController:
             mv = (qxK[0] - q4e * K[0], qxK[1] - q4e * K[1], qxK[2] - q4e * K[2])
             qdxK = cross(q_ve_d, K)
             qxKd = cross(q_ve, Kd)
-            mvd = tuple(qdxK[i] - q4e_d * K[i] + qxKd[i] - q4e * Kd[i] for i in range(3))
-            c = cross(theta, mv)
-            c = (2 * k1 * c[0], 2 * k1 * c[1], 2 * k1 * c[2])
+            mvd = (qdxK[0] - q4e_d * K[0] + qxKd[0] - q4e * Kd[0],
+                   qdxK[1] - q4e_d * K[1] + qxKd[1] - q4e * Kd[1],
+                   qdxK[2] - q4e_d * K[2] + qxKd[2] - q4e * Kd[2])
+            c0 = cross(theta, mv)
+            c = (2 * k1 * c0[0], 2 * k1 * c0[1], 2 * k1 * c0[2])
             a1 = cross(theta_d, mv)
             a2 = cross(theta, mvd)
-            c_d = tuple(2.0 * k1 * (a1[i] + a2[i]) for i in range(3))
+            c_d = (2.0 * k1 * (a1[0] + a2[0]), 2.0 * k1 * (a1[1] + a2[1]), 2.0 * k1 * (a1[2] + a2[2]))
         else:
             c = c_d = (0.0, 0.0, 0.0)
 
+        x3: Vec3
+        tau_n: Vec3
+
         if self.use_integral:
-            x3 = tuple(sigma * e_w[i] + c[i] + k_q[i] * q_ve[i] + k_i[i] * q_i[i] for i in range(3))  # (70)
-            tau_n = tuple(sigma * (-c_d[i] - (1.0 + k_i[i]) * q_ve[i] - k_q[i] * q_ve_d[i] - k_w[i] * x3[i])
-                          for i in range(3))                                                      # (73)
+            x3 = (sigma * e_w[0] + c[0] + k_q[0] * q_ve[0] + k_i[0] * q_i[0],                       # (70)
+                  sigma * e_w[1] + c[1] + k_q[1] * q_ve[1] + k_i[1] * q_i[1],
+                  sigma * e_w[2] + c[2] + k_q[2] * q_ve[2] + k_i[2] * q_i[2])
+            tau_n = (sigma * (-c_d[0] - (1.0 + k_i[0]) * q_ve[0] - k_q[0] * q_ve_d[0] - k_w[0] * x3[0]),  # (73)
+                     sigma * (-c_d[1] - (1.0 + k_i[1]) * q_ve[1] - k_q[1] * q_ve_d[1] - k_w[1] * x3[1]),
+                     sigma * (-c_d[2] - (1.0 + k_i[2]) * q_ve[2] - k_q[2] * q_ve_d[2] - k_w[2] * x3[2]))
         else:     # no q_i: x3 without K_i q_i, and no K_i q_ve in tau_n (module docstring)
-            x3 = tuple(sigma * e_w[i] + c[i] + k_q[i] * q_ve[i] for i in range(3))
-            tau_n = tuple(sigma * (-c_d[i] - q_ve[i] - k_q[i] * q_ve_d[i] - k_w[i] * x3[i]) for i in range(3))
+            x3 = (sigma * e_w[0] + c[0] + k_q[0] * q_ve[0],
+                  sigma * e_w[1] + c[1] + k_q[1] * q_ve[1],
+                  sigma * e_w[2] + c[2] + k_q[2] * q_ve[2])
+            tau_n = (sigma * (-c_d[0] - q_ve[0] - k_q[0] * q_ve_d[0] - k_w[0] * x3[0]),
+                     sigma * (-c_d[1] - q_ve[1] - k_q[1] * q_ve_d[1] - k_w[1] * x3[1]),
+                     sigma * (-c_d[2] - q_ve[2] - k_q[2] * q_ve_d[2] - k_w[2] * x3[2]))
         self.tau_n = tau_n
         J = self.J
         Jw = matvec(J, w)
@@ -161,7 +204,7 @@ class BacksteppingAttitudeController:
         the one the first active sample will latch (0 while the controller never ran)."""
         return self.sigma if self.sigma != 0.0 else self._sigma_next
 
-    def advance(self, h: float):
+    def advance(self, h: float) -> None:
         """Commit the last computed sample: latch sigma (65) at the first active one and
         integrate (64) over the sample interval [t, t+h) (forward Euler)."""
         if self.sigma == 0.0:

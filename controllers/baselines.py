@@ -71,9 +71,13 @@ beta / x ~ |x|^(p-1) / k^p is finite at x = 0).
 from __future__ import annotations
 
 import math
+from typing import Any
 
-from quadfmu.plant.kinematics import ZERO3
-from .position import IntegralState, PositionControllerBase
+from quadfmu.plant.kinematics import ZERO3, Vec3
+from .position import IntegralState, Jet
+
+#: Per-component saturation values kept between a law and its derivatives.
+Ctx = dict[str, Any]
 
 SQRT3 = math.sqrt(3.0)
 #: k_in / k_out of the nested law
@@ -82,7 +86,7 @@ NESTED_INNER_RATIO = 0.5
 
 # --------------------------------------------------------------------------- scalar saturation
 
-def sat1_kb(x: float, k: float, p: float):
+def sat1_kb(x: float, k: float, p: float) -> tuple[float, float, float]:
     """(kappa, beta, beta / x) of sigma(x, k); k <= 0 saturates everything to zero."""
     if k <= 0.0:
         return 0.0, 1.0, 0.0
@@ -90,12 +94,12 @@ def sat1_kb(x: float, k: float, p: float):
     if r == 0.0:
         return 1.0, 0.0, 0.0
     if r <= k:
-        rho = (r / k) ** p
+        rho = math.pow(r / k, p)
         beta = rho / (1.0 + rho)
-        return (1.0 + rho) ** (-1.0 / p), beta, beta / x
-    inv = (k / r) ** p                     # no overflow of (r/k)^p far in saturation
+        return math.pow(1.0 + rho, -1.0 / p), beta, beta / x
+    inv = math.pow(k / r, p)               # no overflow of (r/k)^p far in saturation
     beta = 1.0 / (1.0 + inv)
-    return (k / r) * (1.0 + inv) ** (-1.0 / p), beta, beta / x
+    return (k / r) * math.pow(1.0 + inv, -1.0 / p), beta, beta / x
 
 
 def sat1(x: float, k: float, p: float) -> float:
@@ -103,7 +107,7 @@ def sat1(x: float, k: float, p: float) -> float:
     return sat1_kb(x, k, p)[0] * x
 
 
-def _rate(kap, beta, x, xd, k, kd):
+def _rate(kap: float, beta: float, x: float, xd: float, k: float, kd: float) -> tuple[float, float]:
     """(sigma_dot, G) from kappa, beta."""
     if kap == 0.0:
         return 0.0, 0.0
@@ -111,7 +115,8 @@ def _rate(kap, beta, x, xd, k, kd):
     return kap * (xd - beta * G), G
 
 
-def _accel(kap, beta, bx, p, x, xd, xdd, k, kd, kdd, G):
+def _accel(kap: float, beta: float, bx: float, p: float, x: float, xd: float, xdd: float, k: float,
+           kd: float, kdd: float, G: float) -> float:
     """sigma_ddot from kappa, beta, beta/x and G = x_dot - x k_dot / k."""
     if kap == 0.0:
         return 0.0
@@ -120,7 +125,8 @@ def _accel(kap, beta, bx, p, x, xd, xdd, k, kd, kdd, G):
     return kap * (xdd - beta * Gd - bx * G * (xd - beta * G) - p * (1.0 - beta) * bx * G * G)
 
 
-def sat1_jet(x, xd, xdd, k, kd, kdd, p):
+def sat1_jet(x: float, xd: float, xdd: float, k: float, kd: float, kdd: float,
+             p: float) -> tuple[float, float, float]:
     """(sigma, sigma_dot, sigma_ddot) along x(t) with the bound k(t)."""
     kap, beta, bx = sat1_kb(x, k, p)
     sd, G = _rate(kap, beta, x, xd, k, kd)
@@ -129,10 +135,11 @@ def sat1_jet(x, xd, xdd, k, kd, kdd, p):
 
 # --------------------------------------------------------------------------- laws
 
-class _PerComponentLaw(PositionControllerBase):
-    """Shared parameters of the baselines: those of the paper's law, the same gains."""
+class _PerComponentLaw(IntegralState):
+    """Shared parameters of the baselines: those of the paper's law, the same gains (the
+    integrator stays at zero unless the law sets ``_eta_dot``)."""
 
-    def _bound(self, k, share):
+    def _bound(self, k: Jet, share: float) -> Jet:
         """Per-axis bound share k_min / sqrt(3) and its two derivatives."""
         c = share / SQRT3
         return c * k[0], c * k[1], c * k[2]
@@ -141,103 +148,105 @@ class _PerComponentLaw(PositionControllerBase):
 class ComponentwiseSaturatedController(_PerComponentLaw):
     """[40]-style law: u_sl,i = -sigma(k_p e_p,i + k_v x_v,i, eps1 k_min / sqrt(3)); no integral."""
 
-    def law(self, e_p, x_v, k):
-        kp, kv, pp = self.gains.k_p, self.gains.k_v, self.p
+    def law(self, e_p: Vec3, x_v: Vec3, k: Jet) -> tuple[Vec3, Ctx]:
+        kp, kv, pp = self._gains[0], self._gains[1], self.p
         kb = self._bound(k, self.eps1)
         u1 = (kp * e_p[0] + kv * x_v[0], kp * e_p[1] + kv * x_v[1], kp * e_p[2] + kv * x_v[2])
         j = [sat1_kb(u1[i], kb[0], pp) for i in range(3)]
         ctx = {"u1": u1, "j1": j, "kb": kb, "x_v": x_v}
         return (-j[0][0] * u1[0], -j[1][0] * u1[1], -j[2][0] * u1[2]), ctx
 
-    def law_rate(self, ctx, x_v_d):
-        kp, kv = self.gains.k_p, self.gains.k_v
+    def law_rate(self, ctx: Ctx, x_v_d: Vec3) -> Vec3:
+        kp, kv = self._gains[0], self._gains[1]
         u1, j, kb, x_v = ctx["u1"], ctx["j1"], ctx["kb"], ctx["x_v"]
         u1d = (kp * x_v[0] + kv * x_v_d[0], kp * x_v[1] + kv * x_v_d[1], kp * x_v[2] + kv * x_v_d[2])
         r = [_rate(j[i][0], j[i][1], u1[i], u1d[i], kb[0], kb[1]) for i in range(3)]
         ctx["u1d"], ctx["r1"] = u1d, r
         return (-r[0][0], -r[1][0], -r[2][0])
 
-    def law_accel(self, ctx, x_v_d, x_v_dd, u_sl_d):
-        kp, kv, pp = self.gains.k_p, self.gains.k_v, self.p
+    def law_accel(self, ctx: Ctx, x_v_d: Vec3, x_v_dd: Vec3, u_sl_d: Vec3) -> Vec3:
+        kp, kv, pp = self._gains[0], self._gains[1], self.p
         u1, u1d, j, r, kb = ctx["u1"], ctx["u1d"], ctx["j1"], ctx["r1"], ctx["kb"]
-        return tuple(-_accel(j[i][0], j[i][1], j[i][2], pp, u1[i], u1d[i], kp * x_v_d[i] + kv * x_v_dd[i],
-                             kb[0], kb[1], kb[2], r[i][1]) for i in range(3))
+        a = [-_accel(j[i][0], j[i][1], j[i][2], pp, u1[i], u1d[i], kp * x_v_d[i] + kv * x_v_dd[i],
+                     kb[0], kb[1], kb[2], r[i][1]) for i in range(3)]
+        return (a[0], a[1], a[2])
 
 
 class NestedSaturationController(_PerComponentLaw):
     """[39]-style nested law: u_sl,i = -sigma(k_v x_v,i + sigma(k_p e_p,i, k_in), k_out),
     k_out = eps1 k_min / sqrt(3), k_in = k_out / 2; no integral."""
 
-    def law(self, e_p, x_v, k):
-        kp, kv, pp = self.gains.k_p, self.gains.k_v, self.p
+    def law(self, e_p: Vec3, x_v: Vec3, k: Jet) -> tuple[Vec3, Ctx]:
+        kp, kv, pp = self._gains[0], self._gains[1], self.p
         ko = self._bound(k, self.eps1)
         ki = (NESTED_INNER_RATIO * ko[0], NESTED_INNER_RATIO * ko[1], NESTED_INNER_RATIO * ko[2])
         a = (kp * e_p[0], kp * e_p[1], kp * e_p[2])
         jin = [sat1_kb(a[i], ki[0], pp) for i in range(3)]
-        y = tuple(kv * x_v[i] + jin[i][0] * a[i] for i in range(3))
+        y = (kv * x_v[0] + jin[0][0] * a[0], kv * x_v[1] + jin[1][0] * a[1], kv * x_v[2] + jin[2][0] * a[2])
         jout = [sat1_kb(y[i], ko[0], pp) for i in range(3)]
         ctx = {"a": a, "y": y, "jin": jin, "jout": jout, "ki": ki, "ko": ko, "x_v": x_v}
         return (-jout[0][0] * y[0], -jout[1][0] * y[1], -jout[2][0] * y[2]), ctx
 
-    def law_rate(self, ctx, x_v_d):
-        kp, kv = self.gains.k_p, self.gains.k_v
+    def law_rate(self, ctx: Ctx, x_v_d: Vec3) -> Vec3:
+        kp, kv = self._gains[0], self._gains[1]
         a, y, jin, jout, ki, ko, x_v = (ctx[n] for n in ("a", "y", "jin", "jout", "ki", "ko", "x_v"))
         ad = (kp * x_v[0], kp * x_v[1], kp * x_v[2])                  # e_p_dot = x_v
         rin = [_rate(jin[i][0], jin[i][1], a[i], ad[i], ki[0], ki[1]) for i in range(3)]
-        yd = tuple(kv * x_v_d[i] + rin[i][0] for i in range(3))
+        yd = (kv * x_v_d[0] + rin[0][0], kv * x_v_d[1] + rin[1][0], kv * x_v_d[2] + rin[2][0])
         rout = [_rate(jout[i][0], jout[i][1], y[i], yd[i], ko[0], ko[1]) for i in range(3)]
         ctx.update(ad=ad, rin=rin, yd=yd, rout=rout)
         return (-rout[0][0], -rout[1][0], -rout[2][0])
 
-    def law_accel(self, ctx, x_v_d, x_v_dd, u_sl_d):
-        kp, kv, pp = self.gains.k_p, self.gains.k_v, self.p
+    def law_accel(self, ctx: Ctx, x_v_d: Vec3, x_v_dd: Vec3, u_sl_d: Vec3) -> Vec3:
+        kp, kv, pp = self._gains[0], self._gains[1], self.p
         a, ad, y, yd, jin, jout, rin, rout, ki, ko = (
             ctx[n] for n in ("a", "ad", "y", "yd", "jin", "jout", "rin", "rout", "ki", "ko"))
-        out = []
+        out: list[float] = []
         for i in range(3):
             zdd = _accel(jin[i][0], jin[i][1], jin[i][2], pp, a[i], ad[i], kp * x_v_d[i],
                          ki[0], ki[1], ki[2], rin[i][1])
             ydd = kv * x_v_dd[i] + zdd
             out.append(-_accel(jout[i][0], jout[i][1], jout[i][2], pp, y[i], yd[i], ydd,
                                ko[0], ko[1], ko[2], rout[i][1]))
-        return tuple(out)
+        return (out[0], out[1], out[2])
 
 
-class ComponentwiseRobustController(IntegralState, ComponentwiseSaturatedController):
+class ComponentwiseRobustController(ComponentwiseSaturatedController):
     """[14]-style robust law: the componentwise feedback plus a per-component saturated
     integral, u_sl,i = -sigma(u1_i, eps1 k_min/sqrt(3)) - sigma(k_eta eta_i, eps2 k_min/sqrt(3)),
     eta_dot = u1 = k_p e_p + k_v x_v ((10) with w1 = k_p, w2 = k_v)."""
 
-    def law(self, e_p, x_v, k):
+    def law(self, e_p: Vec3, x_v: Vec3, k: Jet) -> tuple[Vec3, Ctx]:
         u_fb, ctx = super().law(e_p, x_v, k)
         if not self.use_integral:
             self._eta_dot = ZERO3
             return u_fb, ctx
-        ke, pp = self.gains.k_eta, self.p
+        ke, pp = self._gains[2], self.p
         k2 = self._bound(k, self.eps2)
         eta = self.eta
         u2 = (ke * eta[0], ke * eta[1], ke * eta[2])
         j2 = [sat1_kb(u2[i], k2[0], pp) for i in range(3)]
         self._eta_dot = ctx["u1"]                                       # (10), w1 = k_p, w2 = k_v
         ctx.update(u2=u2, j2=j2, k2=k2)
-        return tuple(u_fb[i] - j2[i][0] * u2[i] for i in range(3)), ctx
+        return (u_fb[0] - j2[0][0] * u2[0], u_fb[1] - j2[1][0] * u2[1], u_fb[2] - j2[2][0] * u2[2]), ctx
 
-    def law_rate(self, ctx, x_v_d):
+    def law_rate(self, ctx: Ctx, x_v_d: Vec3) -> Vec3:
         u_d = super().law_rate(ctx, x_v_d)
         if not self.use_integral:
             return u_d
-        ke = self.gains.k_eta
+        ke = self._gains[2]
         u2, j2, k2, u1 = ctx["u2"], ctx["j2"], ctx["k2"], ctx["u1"]
         u2d = (ke * u1[0], ke * u1[1], ke * u1[2])
         r2 = [_rate(j2[i][0], j2[i][1], u2[i], u2d[i], k2[0], k2[1]) for i in range(3)]
         ctx.update(u2d=u2d, r2=r2)
-        return tuple(u_d[i] - r2[i][0] for i in range(3))
+        return (u_d[0] - r2[0][0], u_d[1] - r2[1][0], u_d[2] - r2[2][0])
 
-    def law_accel(self, ctx, x_v_d, x_v_dd, u_sl_d):
+    def law_accel(self, ctx: Ctx, x_v_d: Vec3, x_v_dd: Vec3, u_sl_d: Vec3) -> Vec3:
         u_dd = super().law_accel(ctx, x_v_d, x_v_dd, u_sl_d)
         if not self.use_integral:
             return u_dd
-        ke, pp = self.gains.k_eta, self.p
+        ke, pp = self._gains[2], self.p
         u2, u2d, j2, r2, k2, u1d = (ctx[n] for n in ("u2", "u2d", "j2", "r2", "k2", "u1d"))
-        return tuple(u_dd[i] - _accel(j2[i][0], j2[i][1], j2[i][2], pp, u2[i], u2d[i], ke * u1d[i],
-                                      k2[0], k2[1], k2[2], r2[i][1]) for i in range(3))
+        a = [u_dd[i] - _accel(j2[i][0], j2[i][1], j2[i][2], pp, u2[i], u2d[i], ke * u1d[i],
+                              k2[0], k2[1], k2[2], r2[i][1]) for i in range(3)]
+        return (a[0], a[1], a[2])

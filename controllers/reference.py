@@ -121,7 +121,6 @@ from __future__ import annotations
 import csv
 import math
 from bisect import bisect_left, bisect_right
-from operator import mul
 from typing import NamedTuple
 from urllib.parse import unquote, urlparse
 
@@ -167,35 +166,54 @@ MAX_SUBSTEPS = 10000
 GOVERNOR_SAMPLES = 2000
 Z3 = (0.0, 0.0, 0.0)
 
+#: (x, y, z, psi) of the raw reference at one time.
+Point4 = tuple[float, float, float, float]
+#: The rows of the filter's step map and the sample offsets (ReferenceGenerator._map).
+StepMap = tuple[tuple[tuple[float, ...], ...], tuple[float, ...]]
 
-class _Constant:
+
+class _Regime:
+    """A raw reference valid over a time interval: ``r(t)`` is (x, y, z, psi) at t,
+    ``derivatives(t)`` the 18 values of :data:`OUTPUT_NAMES`."""
+
+    def __call__(self, t: float) -> Point4:
+        return self.value(t)
+
+    def value(self, t: float) -> Point4:
+        raise NotImplementedError
+
+    def derivatives(self, t: float) -> tuple[float, ...]:
+        raise NotImplementedError
+
+
+class _Constant(_Regime):
     """A constant raw reference: point ``p`` and yaw ``psi``."""
 
-    def __init__(self, p, psi):
-        self.value = (p[0], p[1], p[2], psi)
+    def __init__(self, p: tuple[float, ...], psi: float) -> None:
+        self.point: Point4 = (p[0], p[1], p[2], psi)
         z = (0.0, 0.0, 0.0)
-        self.full = (*p, *z, *z, *z, *z, psi, 0.0, 0.0)
+        self.full: tuple[float, ...] = (p[0], p[1], p[2], *z, *z, *z, *z, psi, 0.0, 0.0)
 
-    def __call__(self, t):
-        return self.value
+    def value(self, t: float) -> Point4:
+        return self.point
 
-    def derivatives(self, t):
+    def derivatives(self, t: float) -> tuple[float, ...]:
         return self.full
 
 
-class _Lemniscate:
+class _Lemniscate(_Regime):
     """The lemniscate of Gerono (81), started at ``t0``."""
 
-    def __init__(self, t0):
+    def __init__(self, t0: float) -> None:
         self.t0 = t0
 
-    def __call__(self, t):
+    def value(self, t: float) -> Point4:
         psi = LEMNISCATE_RATE * (t - self.t0)
         c = math.cos(psi)
         s = math.sin(psi)
         return (2.0 * c - 2.7, 2.0 * s * c - 1.2, (2.0 / 3.0) * c - 1.75, psi)
 
-    def derivatives(self, t):
+    def derivatives(self, t: float) -> tuple[float, ...]:
         w = LEMNISCATE_RATE
         psi = w * (t - self.t0)
         c, s = math.cos(psi), math.sin(psi)
@@ -210,16 +228,17 @@ class _Lemniscate:
         return (*out, psi, w, 0.0)
 
 
-class _Circle:
+class _Circle(_Regime):
     """A circle or helix started at ``t0``: theta = phase0 + omega (t - t0),
     p = centre + [R cos theta, R sin theta, -climb (t - t0)]; yaw fixed at ``psi`` or, with
     ``heading`` (an offset), theta + heading."""
 
-    def __init__(self, t0, centre, radius, omega, climb, phase0, psi, heading):
+    def __init__(self, t0: float, centre: tuple[float, ...], radius: float, omega: float, climb: float,
+                 phase0: float, psi: float, heading: float | None) -> None:
         self.t0, self.c, self.R, self.w, self.climb = t0, centre, radius, omega, climb
         self.phase0, self.psi, self.heading = phase0, psi, heading
 
-    def __call__(self, t):
+    def value(self, t: float) -> Point4:
         tau = t - self.t0
         th = self.phase0 + self.w * tau
         c = self.c
@@ -227,7 +246,7 @@ class _Circle:
         return (c[0] + self.R * math.cos(th), c[1] + self.R * math.sin(th),
                 c[2] - self.climb * tau, yaw)
 
-    def derivatives(self, t):
+    def derivatives(self, t: float) -> tuple[float, ...]:
         tau = t - self.t0
         w, R, c = self.w, self.R, self.c
         th = self.phase0 + w * tau
@@ -245,23 +264,24 @@ class _Circle:
                 *yaw)
 
 
-class _Linear:
+class _Linear(_Regime):
     """Constant velocity ``v`` and yaw rate from the point ``p``, yaw ``psi`` at ``t0``."""
 
-    def __init__(self, t0, p, v, psi, psi_rate):
+    def __init__(self, t0: float, p: tuple[float, ...], v: tuple[float, ...], psi: float,
+                 psi_rate: float) -> None:
         self.t0, self.p, self.v, self.psi, self.psi_rate = t0, p, v, psi, psi_rate
 
-    def __call__(self, t):
+    def value(self, t: float) -> Point4:
         tau = t - self.t0
         p, v = self.p, self.v
         return (p[0] + v[0] * tau, p[1] + v[1] * tau, p[2] + v[2] * tau, self.psi + self.psi_rate * tau)
 
-    def derivatives(self, t):
-        x, y, z, psi = self(t)
+    def derivatives(self, t: float) -> tuple[float, ...]:
+        x, y, z, psi = self.value(t)
         return (x, y, z, *self.v, *Z3, *Z3, *Z3, psi, self.psi_rate, 0.0)
 
 
-def _smoothstep(x):
+def _smoothstep(x: float) -> tuple[float, float, float, float, float]:
     """phi(x) = 35x^4 - 84x^5 + 70x^6 - 20x^7 on [0, 1] (phi', phi'', phi''' vanish at
     both ends), its integral Phi(x) (Phi(1) = 1/2) and phi', phi'', phi'''."""
     x2 = x * x
@@ -281,14 +301,14 @@ class TimeLaw:
     ``sigma_end``; the ramps are the septic smoothstep, so s is C^3. (The ramps are
     shortened when the path is too short for two full ones.)"""
 
-    def __init__(self, s_max, ramp, sigma_end):
+    def __init__(self, s_max: float, ramp: float, sigma_end: float) -> None:
         self.s = s_max
         self.sigma_end = sigma_end
         self.ramp = min(ramp, sigma_end / s_max)
         self.hold = sigma_end / s_max - self.ramp          # >= 0: time at full rate
         self.duration = 2.0 * self.ramp + self.hold
 
-    def jet(self, t):
+    def jet(self, t: float) -> tuple[float, float, float, float, float]:
         """(sigma, sigma', sigma'', sigma''', sigma'''') at ``t``."""
         s, T = self.s, self.ramp
         if t <= 0.0:
@@ -305,23 +325,23 @@ class TimeLaw:
                 -s * d3 / (T * T * T))
 
 
-class _Governed:
+class _Governed(_Regime):
     """A curve (a regime of path time, started at 0) followed in the path time sigma(t - t0)
     of a :class:`TimeLaw`; derivatives by the chain rule (Faa di Bruno)."""
 
-    def __init__(self, curve, t0, law):
+    def __init__(self, curve: _Regime, t0: float, law: TimeLaw) -> None:
         self.curve, self.t0, self.law = curve, t0, law
 
-    def __call__(self, t):
-        return self.curve(self.law.jet(t - self.t0)[0])
+    def value(self, t: float) -> Point4:
+        return self.curve.value(self.law.jet(t - self.t0)[0])
 
-    def derivatives(self, t):
+    def derivatives(self, t: float) -> tuple[float, ...]:
         s0, s1, s2, s3, s4 = self.law.jet(t - self.t0)
         d = self.curve.derivatives(s0)
         s1_2 = s1 * s1
         k3 = (s1_2 * s1, 3.0 * s1 * s2, s3)
         k4 = (s1_2 * s1_2, 6.0 * s1_2 * s2, 3.0 * s2 * s2 + 4.0 * s1 * s3, s4)
-        out = list(d[0:3])
+        out: list[float] = list(d[0:3])
         out += [d[3 + i] * s1 for i in range(3)]                                   # p'
         out += [d[6 + i] * s1_2 + d[3 + i] * s2 for i in range(3)]                 # p''
         out += [d[9 + i] * k3[0] + d[6 + i] * k3[1] + d[3 + i] * k3[2] for i in range(3)]
@@ -471,6 +491,17 @@ class ReferenceGenerator:
     governor, :attr:`time_scale` is its ``s_max``; :attr:`warnings` lists what a user
     should know about the reference (a slowed curve, an ungoverned jump onto it).
     """
+    t: float
+    order: int
+    substeps: int
+    filtered: bool
+    f_n: float
+    w_n: float
+    _y: list[list[float]]
+    _funs: tuple[_Regime, ...]
+    _breaks: tuple[float, ...]
+    _a: tuple[float, ...]
+    _maps: dict[float, StepMap]
 
     def __init__(self, kind="lemniscate", p0=paper.P0_LEMNISCATE, psi0=0.0, p1=(0.0, 0.0, 0.0),
                  t_step=0.0, t_start=12.0, laps=2, f_n=paper.F_N, order=5, filtered=True,
@@ -583,7 +614,7 @@ class ReferenceGenerator:
         n = self.order
         wn = self.w_n
         # y^(n) = -sum_{k=0}^{n-1} a_k y^(k) + a_0 r, a_k = C(n, k) w_n^(n-k)
-        self._a = tuple(math.comb(n, k) * wn ** (n - k) for k in range(n))
+        self._a = tuple(float(math.comb(n, k) * wn ** (n - k)) for k in range(n))
         self._maps = {}
         self.reset(0.0)
 
@@ -661,25 +692,28 @@ class ReferenceGenerator:
         return law
 
     # ----------------------------------------------------------- raw reference
-    def _regime(self, t):
+    def _regime(self, t: float) -> _Regime:
         """The raw regime (callable) valid at ``t``, right-continuous."""
         return self._funs[bisect_right(self._breaks, t)]
 
-    def raw(self, t):
+    def raw(self, t: float) -> tuple[float, ...]:
         """The unfiltered reference at ``t`` with its analytic derivatives: 18 floats
         in the order of :data:`OUTPUT_NAMES` (right-continuous at switching times)."""
         return self._regime(t).derivatives(t)
 
 
     # ----------------------------------------------------------------- filter
-    def _rk4(self, x, samples, hs):
+    def _rk4(self, x: list[float], samples: list[float], hs: float) -> list[float]:
         """Reference RK4 recursion for the filter: state ``x`` (n floats), input
         ``samples`` at the substep nodes (2 per substep + 1), substep ``hs``."""
         n = self.order
         a = self._a
 
-        def f(y, r):
-            return list(y[1:]) + [a[0] * r - sum(a[k] * y[k] for k in range(n))]
+        def f(y: list[float], r: float) -> list[float]:
+            acc = 0.0                  # sum_k a_k y_k, summed in order from 0
+            for k in range(n):
+                acc += a[k] * y[k]
+            return list(y[1:]) + [a[0] * r - acc]
 
         x = list(x)
         for i in range(0, len(samples) - 1, 2):
@@ -692,7 +726,7 @@ class ReferenceGenerator:
                  for xi, p, q, r, s in zip(x, k1, k2, k3, k4)]
         return x
 
-    def _map(self, h):
+    def _map(self, h: float) -> StepMap:
         """Rows of the RK4 update over a step of length ``h``, ``x(t + h) = Phi x(t) +
         Gamma r_samples``, built by superposition from :meth:`_rk4`. A constant input
         equal to ``y`` with zero derivatives is an exact equilibrium of every RK4
@@ -708,7 +742,7 @@ class ReferenceGenerator:
         hs = h / ns
         nodes = 2 * ns + 1
         zero_r = [0.0] * nodes
-        cols = []
+        cols: list[list[float]] = []
         for j in range(1, n):
             e = [0.0] * n
             e[j] = 1.0
@@ -725,18 +759,53 @@ class ReferenceGenerator:
             self._maps[h] = m
         return m
 
-    def _advance(self, t, h):
+    def _advance(self, t: float, h: float) -> None:
         rows, offsets = self._map(h)
         fun = self._regime(t + 0.5 * h)
-        samples = [fun(t + dt) for dt in offsets]
-        new = []
-        for axis, y in enumerate(self._y):
-            y0 = y[0]
-            z = y[1:] + [s[axis] - y0 for s in samples]
-            x = [sum(map(mul, row, z)) for row in rows]
-            x[0] += y0
-            new.append(x)
-        self._y = new
+        X, Y, Z, P = self._y
+        x0, y0, z0, p0 = X[0], Y[0], Z[0], P[0]
+        # r_j - y for the four axes at the sample nodes
+        dx: list[float] = []
+        dy: list[float] = []
+        dz: list[float] = []
+        dp: list[float] = []
+        for dt in offsets:
+            rx, ry, rz, rp = fun.value(t + dt)
+            dx.append(rx - x0)
+            dy.append(ry - y0)
+            dz.append(rz - z0)
+            dp.append(rp - p0)
+        n = self.order
+        m = len(offsets)
+        nx: list[float] = []
+        ny: list[float] = []
+        nz: list[float] = []
+        np_: list[float] = []
+        for row in rows:
+            # x_i = sum_k Phi_ik y^(k) (k >= 1) + sum_j Gamma_ij (r_j - y), summed in this
+            # order from 0 for each axis
+            ax = ay = az = ap = 0.0
+            for k in range(1, n):
+                c = row[k - 1]
+                ax += c * X[k]
+                ay += c * Y[k]
+                az += c * Z[k]
+                ap += c * P[k]
+            for j in range(m):
+                c = row[n - 1 + j]
+                ax += c * dx[j]
+                ay += c * dy[j]
+                az += c * dz[j]
+                ap += c * dp[j]
+            nx.append(ax)
+            ny.append(ay)
+            nz.append(az)
+            np_.append(ap)
+        nx[0] += x0
+        ny[0] += y0
+        nz[0] += z0
+        np_[0] += p0
+        self._y = [nx, ny, nz, np_]
 
     # -------------------------------------------------------------------- API
     def reset(self, t0=0.0):
@@ -750,7 +819,7 @@ class ReferenceGenerator:
         start = (*self.p0, self.psi0)
         self._y = [[start[axis]] + [0.0] * (n - 1) for axis in range(4)]
 
-    def step(self, t, h):
+    def step(self, t: float, h: float) -> None:
         """Advance from ``t`` to ``t + h`` (the filter state is taken to be at ``t``)."""
         if not 0.0 <= h < math.inf:
             raise ValueError(f"step size h must be finite and >= 0, got {h}")
@@ -775,7 +844,7 @@ class ReferenceGenerator:
         o = self.output()
         return ReferenceSample(o[0:3], o[3:6], o[6:9], o[9:12], o[12:15], o[15], o[16], o[17])
 
-    def output(self):
+    def output(self) -> tuple[float, ...]:
         """The 18 values of :data:`OUTPUT_NAMES` at the current time."""
         if not self.filtered:
             return self.raw(self.t)

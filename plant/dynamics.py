@@ -54,12 +54,15 @@ import math
 
 from quadfmu import paper
 
-from .kinematics import ZERO3, Q_IDENTITY, euler_zyx
+from .kinematics import ZERO3, Q_IDENTITY, Mat3, Quat, Vec3, euler_zyx
 from .validation import (ParameterError, inertia as _inertia, integer, nonnegative, positive,
                          vector as _vector)
 
 #: Inertia of the paper's vehicle (Section 5), kg m^2.
-J_PAPER = paper.J
+J_PAPER: Mat3 = paper.J
+
+#: The 13 state rates (p_dot, v_dot, q_dot, w_dot) that :meth:`QuadrotorPlant._rates` returns.
+Rates = tuple[float, float, float, float, float, float, float, float, float, float, float, float, float]
 
 
 class QuadrotorPlant:
@@ -76,41 +79,51 @@ class QuadrotorPlant:
     ``clipped_T`` and ``clipped_tau`` count the steps whose thrust (below 0 or above
     ``T_max``) or torque command (outside ``tau_max``) was clipped.
     """
+    p: Vec3
+    v: Vec3
+    q: Quat
+    w: Vec3
+    landed: bool
+    clipped_T: int
+    clipped_tau: int
 
-    def __init__(self, m=paper.M, J=J_PAPER, g=paper.G, p0=ZERO3, v0=ZERO3, q0=Q_IDENTITY,
-                 w0=ZERO3, ground=True, substeps=4, T_max=0.0, tau_max=ZERO3):
+    def __init__(self, m: float = paper.M, J: object = J_PAPER, g: float = paper.G,
+                 p0: object = ZERO3, v0: object = ZERO3, q0: object = Q_IDENTITY, w0: object = ZERO3,
+                 ground: bool = True, substeps: int = 4, T_max: float = 0.0,
+                 tau_max: object = ZERO3) -> None:
         self.m = positive("m", m)
         self.J, self.Jinv = _inertia(J)
         self.g = positive("g", g)
         self.substeps = integer("substeps", substeps, 1, 1000)
         self.ground = bool(ground)
         self.T_max = nonnegative("T_max", T_max)                 # 0: no upper thrust limit
-        self.tau_max = tuple(nonnegative("tau_max", x) for x in _vector("tau_max", tau_max))
-        self._tau_limited = any(x > 0.0 for x in self.tau_max)
-        p0 = _vector("p0", p0)
-        v0 = _vector("v0", v0)
-        w0 = _vector("w0", w0)
-        q0 = _vector("q0", q0, 4)
-        nq = math.sqrt(sum(x * x for x in q0))
+        lim = _vec3("tau_max", tau_max)
+        self.tau_max: Vec3 = (nonnegative("tau_max", lim[0]), nonnegative("tau_max", lim[1]),
+                              nonnegative("tau_max", lim[2]))
+        self._tau_limited = lim[0] > 0.0 or lim[1] > 0.0 or lim[2] > 0.0
+        p0_ = _vec3("p0", p0)
+        v0_ = _vec3("v0", v0)
+        w0_ = _vec3("w0", w0)
+        qv = _vector("q0", q0, 4)
+        nq = math.sqrt(((0.0 + qv[0] * qv[0] + qv[1] * qv[1]) + qv[2] * qv[2]) + qv[3] * qv[3])
         if not nq > 0.0:
             raise ParameterError("q0", "must be a nonzero quaternion")
-        q0 = tuple(x / nq for x in q0)
-        if self.ground and p0[2] > 0.0:
-            raise ParameterError("p0", f"p0[2] = {p0[2]} is below the ground (z points down)")
-        self._Jflat = tuple(x for r in self.J for x in r) + tuple(x for r in self.Jinv for x in r)
-        landed0 = self.ground and p0[2] >= 0.0 and v0 == ZERO3 and w0 == ZERO3
-        self._initial = (p0, v0, q0, w0, landed0)
+        q0_: Quat = (qv[0] / nq, qv[1] / nq, qv[2] / nq, qv[3] / nq)
+        if self.ground and p0_[2] > 0.0:
+            raise ParameterError("p0", f"p0[2] = {p0_[2]} is below the ground (z points down)")
+        landed0 = self.ground and p0_[2] >= 0.0 and v0_ == ZERO3 and w0_ == ZERO3
+        self._initial: tuple[Vec3, Vec3, Quat, Vec3, bool] = (p0_, v0_, q0_, w0_, landed0)
         self.reset()
 
     # ------------------------------------------------------------------ state
-    def reset(self):
+    def reset(self) -> None:
         """Restore the initial state (and zero the clipping counts)."""
         self.p, self.v, self.q, self.w, self.landed = self._initial
         self.clipped_T = 0
         self.clipped_tau = 0
 
     @property
-    def roll_pitch_yaw(self):
+    def roll_pitch_yaw(self) -> Vec3:
         """(phi, theta, psi): the Z-Y-X Euler angles of R(q) (3), rad; psi in (-pi, pi]."""
         yaw, pitch, roll = euler_zyx(self.q)
         return roll, pitch, yaw
@@ -120,17 +133,17 @@ class QuadrotorPlant:
         """1.0 while the vehicle rests on the ground, else 0.0."""
         return 1.0 if self.landed else 0.0
 
-    def state(self):
+    def state(self) -> list[float]:
         """``[p (3), v (3), q (4, scalar last), w (3), landed, clipped_T, clipped_tau]``:
         16 floats; ``landed`` is 1.0 when landed and 0.0 otherwise."""
         return [*self.p, *self.v, *self.q, *self.w, 1.0 if self.landed else 0.0,
                 float(self.clipped_T), float(self.clipped_tau)]
 
-    def set_state(self, s):
+    def set_state(self, state: object) -> None:
         """Restore a list from :meth:`state` exactly (no renormalisation), so that
         the continuation is bit-identical. A 13-float list means ``landed = False``;
         13 or 14 floats leave the clipping counts at 0."""
-        s = [float(x) for x in s]
+        s = _floats(state)
         if len(s) not in (13, 14, 16):
             raise ValueError(f"state must have 13, 14 or 16 entries, got {len(s)}")
         self.p = (s[0], s[1], s[2])
@@ -141,67 +154,67 @@ class QuadrotorPlant:
         self.clipped_T = int(s[14]) if len(s) == 16 else 0
         self.clipped_tau = int(s[15]) if len(s) == 16 else 0
 
-    def applied(self, T, tau):
+    def applied(self, T: float, tau: Vec3) -> tuple[float, Vec3]:
         """The thrust and torques the actuators apply for the commands ``T``, ``tau``
         (clipped to their limits), without counting them."""
         T = T if T > 0.0 else 0.0
         if 0.0 < self.T_max < T:
             T = self.T_max
         if self._tau_limited:
-            tau = tuple(x if not 0.0 < lim < abs(x) else math.copysign(lim, x)
-                        for x, lim in zip(tau, self.tau_max))
+            lim = self.tau_max
+            tau = (_clip(tau[0], lim[0]), _clip(tau[1], lim[1]), _clip(tau[2], lim[2]))
         return T, tau
 
     # -------------------------------------------------------------- equations
-    def _rates(self, aT, b, tau):
-        """The right-hand side of (2) and (5) for fixed inputs, as a function of
-        ``(v, q, w)`` (13 scalars out: p_dot, v_dot, q_dot, w_dot). ``aT = T/m``."""
-        J11, J12, J13, J21, J22, J23, J31, J32, J33, \
-            K11, K12, K13, K21, K22, K23, K31, K32, K33 = self._Jflat
-        Gx, Gy, Gz = b[0], b[1], self.g + b[2]
+    def _rates(self, aT: float, G: Vec3, tau: Vec3, vx: float, vy: float, vz: float, qx: float,
+               qy: float, qz: float, qw: float, wx: float, wy: float, wz: float) -> Rates:
+        """The right-hand side of (2) and (5) at ``(v, q, w)`` for fixed inputs (13 scalars out:
+        p_dot, v_dot, q_dot, w_dot). ``aT = T/m``, ``G = g e3 + b``, ``tau`` the torque."""
+        (J11, J12, J13), (J21, J22, J23), (J31, J32, J33) = self.J
+        (K11, K12, K13), (K21, K22, K23), (K31, K32, K33) = self.Jinv
+        Gx, Gy, Gz = G
         tx, ty, tz = tau
+        # R(q), body to inertial (eq. (4) in scalar-last form)
+        xx = qx * qx; yy = qy * qy; zz = qz * qz; ww = qw * qw
+        xy = qx * qy; xz = qx * qz; yz = qy * qz
+        wx_ = qw * qx; wy_ = qw * qy; wz_ = qw * qz
+        r11 = ww + xx - yy - zz; r12 = 2.0 * (xy - wz_); r13 = 2.0 * (xz + wy_)
+        r21 = 2.0 * (xy + wz_); r22 = ww - xx + yy - zz; r23 = 2.0 * (yz - wx_)
+        r31 = 2.0 * (xz - wy_); r32 = 2.0 * (yz + wx_); r33 = ww - xx - yy + zz
+        # Jw and the gyroscopic torque w x Jw
+        hx = J11 * wx + J12 * wy + J13 * wz
+        hy = J21 * wx + J22 * wy + J23 * wz
+        hz = J31 * wx + J32 * wy + J33 * wz
+        cx = tx - (wy * hz - wz * hy)
+        cy = ty - (wz * hx - wx * hz)
+        cz = tz - (wx * hy - wy * hx)
+        return (r11 * vx + r12 * vy + r13 * vz,                          # p_dot = R v
+                r21 * vx + r22 * vy + r23 * vz,
+                r31 * vx + r32 * vy + r33 * vz,
+                vy * wz - vz * wy + r11 * Gx + r21 * Gy + r31 * Gz,       # v_dot, (2)
+                vz * wx - vx * wz + r12 * Gx + r22 * Gy + r32 * Gz,
+                vx * wy - vy * wx + r13 * Gx + r23 * Gy + r33 * Gz - aT,
+                0.5 * (qw * wx + qy * wz - qz * wy),                      # q_dot, (5)
+                0.5 * (qw * wy + qz * wx - qx * wz),
+                0.5 * (qw * wz + qx * wy - qy * wx),
+                -0.5 * (qx * wx + qy * wy + qz * wz),
+                K11 * cx + K12 * cy + K13 * cz,                           # w_dot, (5)
+                K21 * cx + K22 * cy + K23 * cz,
+                K31 * cx + K32 * cy + K33 * cz)
 
-        def f(vx, vy, vz, qx, qy, qz, qw, wx, wy, wz):
-            # R(q), body to inertial (eq. (4) in scalar-last form)
-            xx = qx * qx; yy = qy * qy; zz = qz * qz; ww = qw * qw
-            xy = qx * qy; xz = qx * qz; yz = qy * qz
-            wx_ = qw * qx; wy_ = qw * qy; wz_ = qw * qz
-            r11 = ww + xx - yy - zz; r12 = 2.0 * (xy - wz_); r13 = 2.0 * (xz + wy_)
-            r21 = 2.0 * (xy + wz_); r22 = ww - xx + yy - zz; r23 = 2.0 * (yz - wx_)
-            r31 = 2.0 * (xz - wy_); r32 = 2.0 * (yz + wx_); r33 = ww - xx - yy + zz
-            # Jw and the gyroscopic torque w x Jw
-            hx = J11 * wx + J12 * wy + J13 * wz
-            hy = J21 * wx + J22 * wy + J23 * wz
-            hz = J31 * wx + J32 * wy + J33 * wz
-            cx = tx - (wy * hz - wz * hy)
-            cy = ty - (wz * hx - wx * hz)
-            cz = tz - (wx * hy - wy * hx)
-            return (r11 * vx + r12 * vy + r13 * vz,                          # p_dot = R v
-                    r21 * vx + r22 * vy + r23 * vz,
-                    r31 * vx + r32 * vy + r33 * vz,
-                    vy * wz - vz * wy + r11 * Gx + r21 * Gy + r31 * Gz,       # v_dot, (2)
-                    vz * wx - vx * wz + r12 * Gx + r22 * Gy + r32 * Gz,
-                    vx * wy - vy * wx + r13 * Gx + r23 * Gy + r33 * Gz - aT,
-                    0.5 * (qw * wx + qy * wz - qz * wy),                      # q_dot, (5)
-                    0.5 * (qw * wy + qz * wx - qx * wz),
-                    0.5 * (qw * wz + qx * wy - qy * wx),
-                    -0.5 * (qx * wx + qy * wy + qz * wz),
-                    K11 * cx + K12 * cy + K13 * cz,                           # w_dot, (5)
-                    K21 * cx + K22 * cy + K23 * cz,
-                    K31 * cx + K32 * cy + K33 * cz)
-        return f
-
-    def derivative(self, p, v, q, w, T, tau=ZERO3, b=ZERO3):
+    def derivative(self, p: Vec3, v: Vec3, q: Quat, w: Vec3, T: float, tau: Vec3 = ZERO3,
+                   b: Vec3 = ZERO3) -> tuple[Vec3, Vec3, Quat, Vec3]:
         """Free-flight time derivative ``(p_dot, v_dot, q_dot, w_dot)`` of the state
         ``(p, v, q, w)`` under inputs ``T, tau, b`` (no ground contact; the commands
         clipped to the actuator limits, see :meth:`applied`). ``p`` does not enter the
         equations."""
-        T, tau = self.applied(T, tuple(tau))
-        d = self._rates(T / self.m, b, tau)(*v, *q, *w)
-        return d[0:3], d[3:6], d[6:10], d[10:13]
+        T, tau = self.applied(T, (tau[0], tau[1], tau[2]))
+        d = self._rates(T / self.m, (b[0], b[1], self.g + b[2]), tau,
+                        v[0], v[1], v[2], q[0], q[1], q[2], q[3], w[0], w[1], w[2])
+        return (d[0], d[1], d[2]), (d[3], d[4], d[5]), (d[6], d[7], d[8], d[9]), (d[10], d[11], d[12])
 
     # ------------------------------------------------------------ integration
-    def step(self, h, T, tau=ZERO3, b=ZERO3):
+    def step(self, h: float, T: float, tau: Vec3 = (0.0, 0.0, 0.0), b: Vec3 = (0.0, 0.0, 0.0)) -> None:
         """Advance the state from ``t`` to ``t + h`` (s).
 
         The inputs ``T``, ``tau``, ``b`` are held constant over the step; ``T`` and
@@ -224,7 +237,7 @@ class QuadrotorPlant:
             self.clipped_T += 1
             T = self.T_max
         if self._tau_limited:
-            tau = tuple(tau)
+            tau = (tau[0], tau[1], tau[2])
             applied = self.applied(T, tau)[1]
             if applied != tau:
                 self.clipped_tau += 1
@@ -241,7 +254,8 @@ class QuadrotorPlant:
             self.landed = False                         # lift-off
         if h == 0.0:
             return
-        f = self._rates(aT, b, tau)
+        f = self._rates
+        G = (b[0], b[1], self.g + b[2])
         px, py, pz = self.p
         vx, vy, vz = self.v
         qx, qy, qz, qw = self.q
@@ -252,17 +266,17 @@ class QuadrotorPlant:
         h6 = hs / 6.0
         for _ in range(n):
             a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11, a12 = f(
-                vx, vy, vz, qx, qy, qz, qw, wx, wy, wz)
+                aT, G, tau, vx, vy, vz, qx, qy, qz, qw, wx, wy, wz)
             b0, b1, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11, b12 = f(
-                vx + h2 * a3, vy + h2 * a4, vz + h2 * a5,
+                aT, G, tau, vx + h2 * a3, vy + h2 * a4, vz + h2 * a5,
                 qx + h2 * a6, qy + h2 * a7, qz + h2 * a8, qw + h2 * a9,
                 wx + h2 * a10, wy + h2 * a11, wz + h2 * a12)
             c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11, c12 = f(
-                vx + h2 * b3, vy + h2 * b4, vz + h2 * b5,
+                aT, G, tau, vx + h2 * b3, vy + h2 * b4, vz + h2 * b5,
                 qx + h2 * b6, qy + h2 * b7, qz + h2 * b8, qw + h2 * b9,
                 wx + h2 * b10, wy + h2 * b11, wz + h2 * b12)
             d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11, d12 = f(
-                vx + hs * c3, vy + hs * c4, vz + hs * c5,
+                aT, G, tau, vx + hs * c3, vy + hs * c4, vz + hs * c5,
                 qx + hs * c6, qy + hs * c7, qz + hs * c8, qw + hs * c9,
                 wx + hs * c10, wy + hs * c11, wz + hs * c12)
             px += h6 * (a0 + 2.0 * (b0 + c0) + d0)
@@ -290,3 +304,17 @@ class QuadrotorPlant:
             self.p = (px, py, pz)
             self.v = (vx, vy, vz)
             self.w = (wx, wy, wz)
+
+
+def _clip(x: float, lim: float) -> float:
+    """x clipped to [-lim, lim] when lim > 0 (0: no limit)."""
+    return x if not 0.0 < lim < abs(x) else math.copysign(lim, x)
+
+
+def _vec3(name: str, value: object) -> Vec3:
+    v = _vector(name, value)
+    return (v[0], v[1], v[2])
+
+
+def _floats(values: object) -> list[float]:
+    return [float(x) for x in values]  # type: ignore[attr-defined]

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import math
 
+Vec3 = tuple[float, float, float]
+Mat3 = tuple[Vec3, Vec3, Vec3]
+
 
 class ParameterError(ValueError):
     """A physically invalid parameter. ``name`` is the parameter's name."""
@@ -14,9 +17,9 @@ class ParameterError(ValueError):
         self.reason = message
 
 
-def finite(name: str, value) -> float:
+def finite(name: str, value: object) -> float:
     try:
-        x = float(value)
+        x = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         raise ParameterError(name, f"must be a number, got {value!r}") from None
     if not math.isfinite(x):
@@ -24,21 +27,21 @@ def finite(name: str, value) -> float:
     return x
 
 
-def positive(name: str, value) -> float:
+def positive(name: str, value: object) -> float:
     x = finite(name, value)
     if x <= 0.0:
         raise ParameterError(name, f"must be > 0, got {x}")
     return x
 
 
-def nonnegative(name: str, value) -> float:
+def nonnegative(name: str, value: object) -> float:
     x = finite(name, value)
     if x < 0.0:
         raise ParameterError(name, f"must be >= 0, got {x}")
     return x
 
 
-def integer(name: str, value, lo: int, hi: int | None = None) -> int:
+def integer(name: str, value: object, lo: int, hi: int | None = None) -> int:
     if isinstance(value, bool) or not (isinstance(value, int) or (
             isinstance(value, float) and value.is_integer())) or value < lo or (hi is not None and value > hi):
         allowed = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
@@ -46,16 +49,16 @@ def integer(name: str, value, lo: int, hi: int | None = None) -> int:
     return int(value)
 
 
-def in_open_interval(name: str, value, lo: float, hi: float) -> float:
+def in_open_interval(name: str, value: object, lo: float, hi: float) -> float:
     x = finite(name, value)
     if not lo < x < hi:
         raise ParameterError(name, f"must lie in ({lo}, {hi}), got {x}")
     return x
 
 
-def vector(name, value, n=3):
+def vector(name: str, value: object, n: int = 3) -> tuple[float, ...]:
     try:
-        items = list(value)
+        items = list(value)  # type: ignore[call-overload]
     except TypeError:
         raise ParameterError(name, f"must be a sequence of {n} numbers, got {value!r}") from None
     if len(items) != n:
@@ -63,18 +66,18 @@ def vector(name, value, n=3):
     return tuple(finite(name, x) for x in items)
 
 
-def inertia(J):
+def inertia(J: object) -> tuple[Mat3, Mat3]:
     """Validate ``J`` (3x3 nested sequence, or 3 principal moments) and return
     ``(J, J^-1)`` as 3x3 tuples of floats."""
     try:
-        rows = [list(r) for r in J]
+        rows: list[list[object]] | None = [list(r) for r in J]  # type: ignore[attr-defined]
     except TypeError:
         rows = None
     if rows is not None and len(rows) == 3 and all(len(r) == 3 for r in rows):
         Jm = [[finite("J", x) for x in r] for r in rows]
     else:
-        d = vector("J", J)
-        Jm = [[d[0], 0.0, 0.0], [0.0, d[1], 0.0], [0.0, 0.0, d[2]]]
+        diag = vector("J", J)
+        Jm = [[diag[0], 0.0, 0.0], [0.0, diag[1], 0.0], [0.0, 0.0, diag[2]]]
     scale = max(abs(x) for r in Jm for x in r)
     for i in range(3):
         for j in range(i + 1, 3):
@@ -100,5 +103,7 @@ def inertia(J):
     inv = ((d * f - e * e, c * e - b * f, b * e - c * d),
            (c * e - b * f, a * f - c * c, b * c - a * e),
            (b * e - c * d, b * c - a * e, a * d - b * b))
-    Jinv = tuple(tuple(x / det for x in r) for r in inv)
-    return tuple(tuple(r) for r in Jm), Jinv
+    Jinv = ((inv[0][0] / det, inv[0][1] / det, inv[0][2] / det),
+            (inv[1][0] / det, inv[1][1] / det, inv[1][2] / det),
+            (inv[2][0] / det, inv[2][1] / det, inv[2][2] / det))
+    return ((Jm[0][0], Jm[0][1], Jm[0][2]), (Jm[1][0], Jm[1][1], Jm[1][2]), (Jm[2][0], Jm[2][1], Jm[2][2])), Jinv

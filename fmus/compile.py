@@ -1,0 +1,301 @@
+"""Compiled model modules: the same Python source of ``plant`` and ``controllers`` built
+into C extension modules with mypyc (from mypy), for the building CPython.
+
+The models are plain Python with type annotations (floats and tuples of floats in the
+100 Hz path); mypyc turns those annotations into native floats and tuples. Nothing in the
+source changes: where no extension is found (another Python version, another platform,
+no C compiler, no mypy, or ``--pure``), the same modules run as Python.
+
+* :func:`compile_models` builds the extensions of :data:`MODULES` into a folder laid out as
+  the package (``quadfmu/plant/dynamics.<abi>.so`` beside where ``dynamics.py`` goes, plus
+  the one shared library ``quadfmu/models__mypyc.<abi>.so`` that mypyc puts the code of
+  all of them in). The build of the FMUs copies them into each FMU's ``resources/``, beside
+  the ``.py`` files: CPython's import system takes an extension module before a source file
+  of the same name, but only an extension with its own ABI tag, so a host with another
+  CPython imports the ``.py`` files.
+* :func:`ensure_compiled` caches that folder by the content of the sources, the compiler
+  and the ABI, next to the FMU cache.
+* :func:`activate` makes this process import the compiled modules (in-process runs, the
+  benchmark): a finder for exactly those module names, placed first on ``sys.meta_path``.
+  It refuses when a model module has already been imported as Python (a process never
+  mixes the two builds) and when ``QUADFMU_PURE=1`` is set.
+
+The C code is compiled with ``-ffp-contract=off`` (no fused multiply-add), so that every
+floating-point operation rounds as CPython's does and the compiled models give the same
+numbers as the pure ones, bit for bit (tests/test_compiled_models.py). The extensions need
+no mypy at run time: only the standard library.
+
+mypyc is used rather than Cython's pure-Python mode because it reads the annotations the
+modules carry as they are (no ``.pxd`` files, no ``cython`` imports in the source) and, with
+them, compiles the model loop about twice as fast.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.abc
+import importlib.machinery
+import importlib.util
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+from pathlib import Path
+
+from . import loader as _loader
+
+#: the model modules that are compiled (the 100 Hz path and what it calls)
+MODULES = (
+    "quadfmu.plant.kinematics",
+    "quadfmu.plant.validation",
+    "quadfmu.plant.dynamics",
+    "quadfmu.controllers.saturation",
+    "quadfmu.controllers.position",
+    "quadfmu.controllers.attitude",
+    "quadfmu.controllers.reference",
+    "quadfmu.controllers.baselines",
+)
+#: mypyc's shared library of the group (all modules' code; each module is a small shim)
+GROUP = "quadfmu.models"
+SHARED = GROUP + "__mypyc"
+#: C flags: no contraction of a * b + c into an FMA, so results round as in CPython
+CFLAGS = "-O2 -ffp-contract=off"
+#: the environment variable that keeps a process on the pure-Python models
+PURE_ENV = "QUADFMU_PURE"
+
+_HERE = Path(__file__).resolve().parent
+_ROOT = _HERE.parent
+
+
+class CompileUnavailable(Exception):
+    """The models cannot be compiled here; the message is one line."""
+
+
+def abi_suffix() -> str:
+    """This interpreter's extension-module suffix, e.g. ``.cpython-311-x86_64-linux-gnu.so``."""
+    return importlib.machinery.EXTENSION_SUFFIXES[0]
+
+
+def source_file(module: str) -> Path:
+    """The .py source of a compiled module (``quadfmu.plant.dynamics`` -> plant/dynamics.py)."""
+    parts = module.split(".")
+    return _ROOT / parts[1] / (parts[2] + ".py")
+
+
+def _extension_path(module: str) -> str:
+    """Where a module's extension goes, relative to the folder that holds ``quadfmu/``."""
+    return "/".join(module.split(".")) + abi_suffix()
+
+
+def mypyc_version() -> str | None:
+    """The installed mypy (mypyc) version, or None."""
+    try:
+        spec = importlib.util.find_spec("mypyc")
+    except (ImportError, ValueError):
+        return None
+    if spec is None:
+        return None
+    try:
+        from mypy.version import __version__
+    except Exception:
+        return None
+    return __version__
+
+
+def plan(pure: bool = False) -> tuple[bool, str]:
+    """Whether the models will be compiled, and a one-line reason when not."""
+    if pure:
+        return False, "--pure asked for the pure-Python models"
+    if sys.implementation.name != "cpython":
+        return False, f"mypyc compiles for CPython only (this is {sys.implementation.name})"
+    version = mypyc_version()
+    if version is None:
+        return False, "mypyc is not installed (it comes with mypy: pip install mypy)"
+    cc = _loader.compiler()
+    if cc is None:
+        return False, ("no C compiler (cc, gcc or clang) found" if not os.environ.get("CC")
+                       else f"CC={os.environ['CC']!r} is not a command")
+    return True, ""
+
+
+def content_key() -> str:
+    """What the extensions depend on: the sources, mypyc's version, the flags, the ABI."""
+    h = hashlib.sha256()
+    h.update(f"mypyc {mypyc_version()}; {CFLAGS}; {abi_suffix()}; {sys.version}".encode())
+    for module in MODULES:
+        h.update(module.encode())
+        h.update(source_file(module).read_bytes())
+    for f in ("app/__init__.py", "paper/__init__.py", "plant/__init__.py", "controllers/__init__.py",
+              "controllers/gains.py"):          # read by the type check
+        h.update((_ROOT / f).read_bytes())
+    h.update(Path(__file__).read_bytes())
+    return h.hexdigest()[:16]
+
+
+_SETUP = """\
+import sys
+from setuptools import setup
+from mypyc.build import mypycify
+files = sys.argv[sys.argv.index("--files") + 1:]
+del sys.argv[sys.argv.index("--files"):]
+setup(name="quadfmu-models", ext_modules=mypycify(files, opt_level="3", group_name={group!r}),
+      script_args=["build_ext", "--inplace"])
+"""
+
+
+#: the type check: gains.py (construction only, not compiled) is read for its signatures
+_MYPY_INI = """\
+[mypy]
+[mypy-quadfmu.controllers.gains]
+ignore_errors = True
+"""
+
+
+def _stage(dest: Path) -> list[str]:
+    """The package layout mypyc needs (quadfmu/, quadfmu/paper, plant/, controllers/);
+    returns the files to compile, relative to dest."""
+    copies = {"quadfmu/__init__.py": _ROOT / "app" / "__init__.py",
+              "quadfmu/paper/__init__.py": _ROOT / "paper" / "__init__.py",
+              "quadfmu/plant/__init__.py": _ROOT / "plant" / "__init__.py",
+              "quadfmu/controllers/__init__.py": _ROOT / "controllers" / "__init__.py",
+              "quadfmu/controllers/gains.py": _ROOT / "controllers" / "gains.py"}
+    files = []
+    for module in MODULES:
+        rel = "/".join(module.split(".")) + ".py"
+        copies[rel] = source_file(module)
+        files.append(rel)
+    for rel, src in copies.items():
+        (dest / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(src, dest / rel)
+    return files
+
+
+def compile_models(out: Path) -> Path:
+    """Compile :data:`MODULES` into ``out`` (``out/quadfmu/...``); returns ``out``. Raises
+    :class:`CompileUnavailable` with a one-line reason when it cannot."""
+    ok, why = plan()
+    if not ok:
+        raise CompileUnavailable(why)
+    out = Path(out)
+    with tempfile.TemporaryDirectory(prefix="quadfmu_mypyc_") as tmp:
+        work = Path(tmp)
+        files = _stage(work)
+        (work / "setup.py").write_text(_SETUP.format(group=GROUP))
+        (work / "mypy.ini").write_text(_MYPY_INI)
+        env = dict(os.environ)
+        env["CFLAGS"] = CFLAGS + (" " + env["CFLAGS"] if env.get("CFLAGS") else "")
+        env["MYPY_CACHE_DIR"] = str(work / ".mypy_cache")
+        if "CC" not in env:
+            env["CC"] = " ".join(_loader.compiler() or ["cc"])
+        cmd = [sys.executable, "setup.py", "--files", *files]
+        try:
+            p = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True, timeout=900)
+        except (OSError, subprocess.TimeoutExpired) as e:
+            raise CompileUnavailable(f"mypyc could not run: {e}") from None
+        built = [_extension_path(m) for m in MODULES] + [_extension_path(SHARED)]
+        missing = [b for b in built if not (work / b).is_file()]
+        if p.returncode != 0 or missing:
+            lines = [l for l in (p.stdout + p.stderr).strip().splitlines() if l.strip()]
+            errors = [l for l in lines if "error" in l.lower()] or lines or ["no output"]
+            raise CompileUnavailable(f"mypyc failed: {errors[0].strip()}")
+        for b in built:
+            (out / b).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(work / b, out / b)
+    return out
+
+
+def extensions(folder: Path) -> list[tuple[str, Path]]:
+    """(path relative to the folder that holds ``quadfmu/``, file) of every compiled file."""
+    folder = Path(folder)
+    rels = [_extension_path(m) for m in MODULES] + [_extension_path(SHARED)]
+    return [(r, folder / r) for r in rels]
+
+
+def cache_dir() -> Path:
+    from .build import default_cache_dir
+    return default_cache_dir() / "models"
+
+
+def ensure_compiled(cache: Path | None = None) -> tuple[Path | None, str]:
+    """The folder of the compiled models for the present sources (compiled once per
+    :func:`content_key`), or None and the one-line reason they are not there. A failed
+    compilation is remembered in the cache, so it is not retried for the same sources."""
+    ok, why = plan()
+    if not ok:
+        return None, why
+    base = Path(cache) if cache else cache_dir()
+    target = base / content_key()
+    failed = target.with_suffix(".failed")
+    if all(f.is_file() for _, f in extensions(target)):
+        return target, ""
+    if failed.is_file():
+        return None, failed.read_text().strip()
+    base.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix="partial_", dir=base))
+    try:
+        compile_models(tmp)
+        if target.exists():
+            shutil.rmtree(target, ignore_errors=True)
+        os.replace(tmp, target)
+    except CompileUnavailable as e:
+        failed.write_text(str(e) + "\n")
+        return None, str(e)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return target, ""
+
+
+# ------------------------------------------------------------------ in-process use
+
+class _CompiledFinder(importlib.abc.MetaPathFinder):
+    """Finds exactly the compiled model modules (and mypyc's shared library) in a folder."""
+
+    def __init__(self, folder: Path):
+        self.folder = Path(folder)
+        self.paths = {name: self.folder / _extension_path(name) for name in MODULES + (SHARED,)}
+
+    def find_spec(self, fullname, path=None, target=None):
+        p = self.paths.get(fullname)
+        if p is None:
+            return None
+        loader = importlib.machinery.ExtensionFileLoader(fullname, str(p))
+        return importlib.util.spec_from_file_location(fullname, str(p), loader=loader)
+
+
+def active() -> Path | None:
+    """The folder of the compiled models this process imports, or None (pure Python)."""
+    for f in sys.meta_path:
+        if isinstance(f, _CompiledFinder):
+            return f.folder
+    return None
+
+
+def imported_models() -> list[str]:
+    """The model modules this process has already imported."""
+    return [m for m in MODULES if m in sys.modules]
+
+
+def activate(folder: Path | None) -> tuple[bool, str]:
+    """Make this process import the compiled models from ``folder``; (done, why not)."""
+    if active() is not None:
+        return True, ""
+    if folder is None:
+        return False, "no compiled models"
+    if os.environ.get(PURE_ENV, "") == "1":
+        return False, f"{PURE_ENV}=1 keeps the pure-Python models"
+    already = imported_models()
+    if already:
+        return False, f"the pure-Python models are already imported ({', '.join(already)})"
+    if not all(f.is_file() for _, f in extensions(folder)):
+        return False, f"{folder} does not hold every compiled module"
+    sys.meta_path.insert(0, _CompiledFinder(folder))
+    return True, ""
+
+
+def models_in_use() -> str:
+    """'compiled' or 'pure', for the model modules as this process imports them."""
+    mod = sys.modules.get("quadfmu.plant.dynamics")
+    if mod is None:
+        return "compiled" if active() is not None else "pure"
+    return "compiled" if str(getattr(mod, "__file__", "")).endswith(abi_suffix()) else "pure"
