@@ -39,17 +39,23 @@ def _builder():
 
 
 def built_fmus():
-    """Model name -> .fmu path of the quadfmu FMUs, built once per content (cached)."""
-    return _builder().ensure_built()
+    """Model name -> .fmu path of the quadfmu FMUs, built once per content (cached). The
+    FMUs run in this process with this process's models: the compiled ones when present."""
+    b = _builder()
+    fmus = b.ensure_built()
+    b.use_compiled_models()
+    return fmus
 
 
 def slave_classes():
-    """Model name -> slave class, for in-process runs."""
-    return _builder().slave_classes()
+    """Model name -> slave class, for in-process runs (compiled models when present)."""
+    b = _builder()
+    b.use_compiled_models()
+    return b.slave_classes()
 
 
 def _build(args: argparse.Namespace) -> int:
-    built = _builder().build_all(args.out)
+    built = _builder().build_all(args.out, pure=args.pure)
     width = max((len(n) for n in built), default=0)
     for name, path in built.items():
         print(f"{name:<{width}}  {path}")
@@ -58,6 +64,8 @@ def _build(args: argparse.Namespace) -> int:
 
 def _configure_build(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="folder for the .fmu files")
+    p.add_argument("--pure", action="store_true",
+                   help="leave the compiled models out: the FMUs carry the Python source only")
 
 
 def _resolver(args):

@@ -15,9 +15,17 @@ loader (:mod:`quadfmu.fmus.loader`), which loads libpython itself, so that a
 host that is not Python needs no environment; without one the build says so on
 one line and the FMUs have pythonfmu's binary, as before.
 
+With a C compiler and mypyc (which comes with mypy), the model modules are also
+compiled (:mod:`quadfmu.fmus.compile`) and each FMU carries the extension modules in
+``resources/`` beside the ``.py`` files: a host whose CPython has the building
+Python's ABI imports the compiled models, any other host the same modules as Python.
+The build says in one line which it produced; ``pure=True`` (``quadfmu build
+--pure``) leaves the extensions out.
+
 ``ensure_built`` caches the FMUs by the content of every file that goes into
-them (plus the pythonfmu and Python versions and the recorded Python), so an
-edited model is rebuilt and an unchanged one is reused.
+them (plus the pythonfmu and Python versions, the recorded Python and the choice
+of compiled or pure models), so an edited model is rebuilt and an unchanged one
+is reused.
 """
 from __future__ import annotations
 
@@ -31,6 +39,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from . import compile as _compile
 from . import loader as _loader
 
 #: model name -> slave script in this folder
@@ -46,7 +55,8 @@ SLAVES = {
 
 #: the packages whose modules may run inside an FMU (tools such as this builder never do)
 _PACKAGES = ("plant", "controllers", "fmus")
-_NOT_RUNTIME = ("quadfmu.fmus.build", "quadfmu.fmus.interface", "quadfmu.fmus.loader")
+_NOT_RUNTIME = ("quadfmu.fmus.build", "quadfmu.fmus.interface", "quadfmu.fmus.loader",
+                "quadfmu.fmus.compile")
 _HERE = Path(__file__).resolve().parent
 
 
@@ -58,6 +68,8 @@ def _module_file(module: str) -> Path | None:
         return None
     if len(parts) > 1 and parts[1] not in _PACKAGES + ("paper",):
         return None
+    if module in _compile.MODULES:              # its source, also while the compiled one is in use
+        return _compile.source_file(module)
     try:
         spec = importlib.util.find_spec(module)
     except (ImportError, ValueError):          # ``from quadfmu import __version__``: not a module
@@ -139,7 +151,12 @@ def _loader_plan() -> tuple[bool, str]:
     return True, ""
 
 
-def content_hash() -> str:
+def _models_plan(pure: bool) -> tuple[bool, str]:
+    """Whether the FMUs will carry compiled models (see :func:`quadfmu.fmus.compile.plan`)."""
+    return _compile.plan(pure)
+
+
+def content_hash(pure: bool = False) -> str:
     import pythonfmu
     h = hashlib.sha256()
     h.update(f"pythonfmu {pythonfmu.__version__}; python {sys.version_info[:2]}".encode())
@@ -155,6 +172,8 @@ def content_hash() -> str:
         h.update(_loader.python_record().encode())
     else:
         h.update(b"no loader")
+    compiled, _ = _models_plan(pure)
+    h.update(f"models compiled {_compile.content_key()}".encode() if compiled else b"models pure")
     return h.hexdigest()[:16]
 
 
@@ -167,11 +186,25 @@ def _stage(dest: Path) -> Path:
     return dest / "quadfmu"
 
 
-def build_all(out_dir, names=None, loader: bool = True) -> dict[str, Path]:
+def _stage_compiled(pkg: Path, pure: bool) -> str:
+    """Copy the compiled models beside the staged ``.py`` files (unless ``pure``, or they
+    cannot be had here); returns the one line that says which models the FMUs carry."""
+    folder, why = (None, "--pure") if pure else _compile.ensure_compiled()
+    if folder is None:
+        return f"quadfmu build: the FMUs carry pure-Python models ({why})"
+    for rel, f in _compile.extensions(folder):
+        shutil.copy2(f, pkg.parent / rel)
+    return (f"quadfmu build: the FMUs carry compiled models (mypyc {_compile.mypyc_version()}, "
+            f"*{_compile.abi_suffix()}) beside the Python source, which any other Python imports")
+
+
+def build_all(out_dir, names=None, loader: bool = True, pure: bool = False) -> dict[str, Path]:
     """Build the FMUs (all, or those named) into ``out_dir``; returns name -> path.
 
     With ``loader`` (the default) and a C compiler, each FMU gets the clean-environment
-    loader as its Linux binary; otherwise one line on stderr says why not."""
+    loader as its Linux binary; otherwise one line on stderr says why not. With a C
+    compiler and mypyc, and not ``pure``, each FMU carries the compiled models too; one
+    line on stderr says which models the FMUs carry."""
     from pythonfmu.builder import FmuBuilder
 
     out = Path(out_dir)
@@ -188,6 +221,7 @@ def build_all(out_dir, names=None, loader: bool = True) -> dict[str, Path]:
                       f"needs the environment that `quadfmu host-env` prints", file=sys.stderr)
         record = _loader.python_record()
         pkg = _stage(tmp / "stage")
+        print(_stage_compiled(pkg, pure), file=sys.stderr)
         scripts = tmp / "scripts"
         scripts.mkdir()
         for name, script in SLAVES.items():
@@ -216,17 +250,18 @@ def default_cache_dir() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "quadfmu" / "fmus"
 
 
-def ensure_built(cache_dir=None) -> dict[str, Path]:
-    """The FMUs for the current sources, built once per content hash."""
+def ensure_built(cache_dir=None, pure: bool = False) -> dict[str, Path]:
+    """The FMUs for the current sources (with compiled models unless ``pure``), built once
+    per content hash."""
     cache = Path(cache_dir) if cache_dir else default_cache_dir()
-    target = cache / content_hash()
+    target = cache / content_hash(pure)
     paths = {name: target / f"{name}.fmu" for name in SLAVES}
     if all(p.exists() for p in paths.values()):
         return paths
     cache.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix="partial_", dir=cache))
     try:
-        build_all(tmp)
+        build_all(tmp, pure=pure)
         target.mkdir(parents=True, exist_ok=True)
         for name, p in paths.items():
             os.replace(tmp / p.name, p)      # atomic per file: concurrent runs stay consistent
@@ -235,8 +270,21 @@ def ensure_built(cache_dir=None) -> dict[str, Path]:
     return paths
 
 
+def use_compiled_models() -> str:
+    """Make this process import the compiled models (compiling them once per content) when
+    they can be had and no model module has been imported yet; ``QUADFMU_PURE=1`` keeps it on
+    the pure-Python ones. Returns ``"compiled"`` or ``"pure"``, what the process now uses.
+    (An FMU that a Python master loads into its own process runs that process's quadfmu
+    modules: all Python FMUs of a process share one interpreter.)"""
+    if os.environ.get(_compile.PURE_ENV, "") != "1" and not _compile.imported_models():
+        folder, _ = _compile.ensure_compiled()
+        _compile.activate(folder)
+    return _compile.models_in_use()
+
+
 def slave_classes() -> dict[str, type]:
-    """model name -> Fmi2Slave subclass, for in-process runs without FMI."""
+    """model name -> Fmi2Slave subclass, for in-process runs without FMI (the models as
+    this process imports them: see :func:`use_compiled_models`)."""
     classes = {}
     for name, script in SLAVES.items():
         module = importlib.import_module(f"quadfmu.fmus.{Path(script).stem}")
