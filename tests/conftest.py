@@ -17,11 +17,18 @@ when an optional external tool is missing.
 """
 from __future__ import annotations
 
+import os
 import shutil
 
 import pytest
 
 from tests import fixture_fmus
+
+# The suite tests the models' Python source in its own process (and in the `quadfmu`
+# processes it starts): in-process runs here never switch to the compiled models.
+# tests/test_compiled_models.py runs the compiled ones, in processes of their own, and
+# compares; the FMUs the suite builds carry them for the hosts that load FMUs on their own.
+os.environ["QUADFMU_PURE"] = "1"
 
 
 @pytest.fixture(scope="session")

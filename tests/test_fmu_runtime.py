@@ -115,6 +115,23 @@ def test_every_fmu_bundles_exactly_the_quadfmu_modules_some_slave_reaches(unpack
     assert "quadfmu.fmus.build" not in first and "quadfmu.fmus.interface" not in first
 
 
+def test_the_only_binaries_in_resources_are_compiled_models_beside_their_source(unpacked):
+    """Compiled models (quadfmu build with a C compiler and mypyc) are extension modules for
+    the building CPython, each beside the .py it was compiled from (what any other Python
+    imports), plus mypyc's one shared library; nothing else in resources/ is not Python."""
+    from quadfmu.fmus import compile as _compile
+    suffix = _compile.abi_suffix()
+    expected = {"/".join(m.split(".")) + suffix for m in _compile.MODULES + (_compile.SHARED,)}
+    for name, resources in unpacked.items():
+        other = sorted(str(f.relative_to(resources)) for f in resources.rglob("*")
+                       if f.is_file() and f.suffix not in (".py", ".txt", ".cfg")
+                       and "pythonfmu" not in f.relative_to(resources).parts)
+        assert other in ([], sorted(expected)), (name, other)
+        for rel in other:
+            if not rel.startswith("/".join(_compile.SHARED.split("."))):
+                assert (resources / (rel[:-len(suffix)] + ".py")).is_file(), (name, rel)
+
+
 def test_the_build_records_this_python_for_the_loader():
     path = build.ensure_built()["QuadPlant"]
     if not loader.installed(path):
@@ -135,10 +152,14 @@ def test_without_a_c_compiler_the_build_says_so_and_keeps_pythonfmus_binary(tmp_
     built = build.build_all(tmp_path / "out", names=["QuadReference"])
     err = capfd.readouterr().err
     lines = [l for l in err.splitlines() if l.startswith("quadfmu build:")]
-    assert len(lines) == 1 and "no-such-cc" in lines[0] and "quadfmu host-env" in lines[0], err
+    # one line for the loader, one for the models: both say why
+    assert len(lines) == 2, err
+    assert "no-such-cc" in lines[0] and "quadfmu host-env" in lines[0], err
+    assert "pure-Python models" in lines[1] and "no-such-cc" in lines[1], err
     path = built["QuadReference"]
     assert not loader.installed(path)
     original = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
     with zipfile.ZipFile(path) as zf:
         assert zf.read("binaries/linux64/QuadReference.so") == original.read_bytes()
         assert "binaries/linux64/QuadReference_pythonfmu.so" not in zf.namelist()
+        assert not [n for n in zf.namelist() if n.startswith("resources/") and n.endswith(".so")]
