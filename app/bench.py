@@ -1,56 +1,268 @@
-"""``quadfmu bench``: the cost of running a scenario through FMI.
+"""``quadfmu bench``: what a scenario costs, with compiled and with pure-Python models,
+through the FMUs and in-process.
 
-The same scenario is run, alternately, through the FMUs (fmpy -> FMI 2.0 C API
--> pythonfmu) and in-process (the same slave classes called directly from
-Python, without the FMI binary, ctypes or fmpy). Each run's stepping loop is
-timed (loading, initialization, metrics and plots are not). The figures are
-medians over the repeats, measured in one invocation, so that both paths see
-the same machine load:
+The same scenario is run through the FMUs (fmpy -> FMI 2.0 C API -> pythonfmu) and
+in-process (the same slave classes called directly from Python, without the FMI binary,
+ctypes or fmpy), each with the compiled models (:mod:`quadfmu.fmus.compile`) and with the
+pure-Python ones. A process imports one build of the models only, so every run happens in
+a fresh worker process (``python -m quadfmu.bench --worker``), and the workers of the two
+builds alternate, round after round, so that both see the same machine load. Each run's
+stepping loop is timed (loading, initialization, metrics and plots are not). The figures
+are medians over the rounds, measured in one invocation:
 
 * real-time factor = simulated seconds / wall seconds of the stepping loop;
-* FMI / in-process = ratio of the median wall times.
+* FMI / in-process = ratio of the median wall times, per build;
+* compiled / pure speed-up = ratio of the median wall times, per path;
+* the cost of one communication step split into the four units (what the master's calls
+  into each slave take: ports in and out, status checks, the model) and the master's own
+  overhead (the rest of the loop), from one extra in-process run per build with a timer
+  around every slave call (the timers cost a little; their total is reported as such);
+  each unit's share is split again into its model's calls and the adapter's own work.
+
+With RotorPy installed (``pip install rotorpy``; not a dependency of quadfmu), its
+figure-eight (its own quadrotor, SE(3) controller and minimum-snap trajectory) is timed
+in the same invocation, as a point of comparison with a Python simulator of the same kind.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
+import time
 from pathlib import Path
 
 DEFAULT_SCENARIO = "lemniscate"
+BUILDS = ("compiled", "pure")
+KINDS = ("fmi", "in_process")
 
 
-def measure(scenario_path: Path, repeat: int = 5) -> dict:
-    from quadfmu.fmus import build
-    from quadfmu.orchestrator import run_scenario
+# ----------------------------------------------------------------------------- worker
+def _timed_class(cls: type, acc: dict) -> type:
+    """A subclass of a slave class whose FMI calls (and, inside them, the model's calls)
+    add their wall time to ``acc['unit']`` (and ``acc['model']``)."""
+    clock = time.perf_counter
 
-    fmus = build.ensure_built()
+    class Timed(cls):  # type: ignore[misc, valid-type]
+        def set_real(self, vrs, values):
+            t0 = clock()
+            try:
+                return super().set_real(vrs, values)
+            finally:
+                acc["unit"] += clock() - t0
+
+        def get_real(self, vrs):
+            t0 = clock()
+            try:
+                return super().get_real(vrs)
+            finally:
+                acc["unit"] += clock() - t0
+
+        def do_step(self, current_time, step_size):
+            t0 = clock()
+            try:
+                return super().do_step(current_time, step_size)
+            finally:
+                acc["unit"] += clock() - t0
+
+        def _bind_model(self):
+            call = super()._bind_model()
+
+            def timed_call(t, h):
+                t0 = clock()
+                try:
+                    return call(t, h)
+                finally:
+                    acc["model"] += clock() - t0
+            return timed_call
+
+        def commit(self, h):
+            t0 = clock()
+            try:
+                return super().commit(h)
+            finally:
+                acc["model"] += clock() - t0
+
+    Timed.__name__ = cls.__name__
+    Timed.__qualname__ = cls.__qualname__
+    Timed.__module__ = cls.__module__
+    return Timed
+
+
+def _timer_cost(n: int = 200000) -> float:
+    """Seconds that one timed call adds (two clock reads and the try/finally)."""
+    clock = time.perf_counter
+    acc = {"x": 0.0}
+    t0 = clock()
+    for _ in range(n):
+        t1 = clock()
+        try:
+            pass
+        finally:
+            acc["x"] += clock() - t1
+    return (clock() - t0) / n
+
+
+def worker(scenario: Path, build_kind: str, split: bool) -> dict:
+    """One FMI run and one in-process run of the scenario with one build of the models (this
+    process must not have imported them yet), and with ``split`` an instrumented run."""
+    from quadfmu.fmus import build, compile as _compile
+    from quadfmu.orchestrator import load_scenario, run_scenario
+
+    if build_kind == "pure":
+        os.environ[_compile.PURE_ENV] = "1"
+    fmus = build.ensure_built(pure=(build_kind == "pure"))
+    models = build.use_compiled_models()
     classes = build.slave_classes()
-    runs = {"fmi": [], "in_process": []}
-    sim_s = None
-    for _ in range(repeat):
-        for kind in ("fmi", "in_process"):
-            r = run_scenario(scenario_path, resolver=classes if kind == "in_process" else fmus,
-                             in_process=(kind == "in_process"), plots=False)
-            if r.status != "completed":
-                raise RuntimeError(f"{kind} run of {scenario_path} {r.status}: {r.message}")
-            runs[kind].append(r.wall_s)
-            sim_s = r.sim_s - r.start_time
-            steps = r.steps
-    out = {"scenario": str(scenario_path), "repeat": repeat, "sim_s": sim_s, "steps": steps}
-    for kind, walls in runs.items():
-        med = statistics.median(walls)
-        out[kind] = {"wall_s_median": med, "wall_s_all": walls, "real_time_factor": sim_s / med,
-                     "us_per_step": 1e6 * med / steps}
-    out["fmi_over_in_process"] = out["fmi"]["wall_s_median"] / out["in_process"]["wall_s_median"]
+    out: dict = {"models": models}
+    for kind in KINDS:
+        r = run_scenario(scenario, resolver=classes if kind == "in_process" else fmus,
+                         in_process=(kind == "in_process"), plots=False)
+        if r.status != "completed":
+            raise RuntimeError(f"{kind} run of {scenario} with {models} models {r.status}: {r.message}")
+        out[kind] = r.wall_s
+        out["sim_s"] = r.sim_s - r.start_time
+        out["steps"] = r.steps
+    if split:
+        sc = load_scenario(scenario)
+        accs: dict[str, dict] = {}
+        timed = {}
+        for inst, spec in sc.fmus.items():
+            acc = accs.setdefault(inst, {"unit": 0.0, "model": 0.0})
+            timed[inst] = _timed_class(classes[spec.fmu], acc)
+        # one class per instance: resolve by instance through a scenario whose models are
+        # renamed to the instance names
+        import dataclasses
+        renamed = dataclasses.replace(sc, fmus={i: dataclasses.replace(s, fmu=i) for i, s in sc.fmus.items()})
+        r = run_scenario(renamed, resolver=timed, in_process=True, plots=False)
+        if r.status != "completed":
+            raise RuntimeError(f"instrumented run of {scenario}: {r.status}: {r.message}")
+        calls = _calls_per_step(accs, r)
+        out["split"] = {"wall_s": r.wall_s, "steps": r.steps, "timer_s": _timer_cost() * calls * r.steps,
+                        "units": {i: {"unit_s": a["unit"], "model_s": a["model"]} for i, a in accs.items()}}
     return out
 
 
+def _calls_per_step(accs: dict, r) -> int:
+    """Timed calls per step: set, step, get per unit, and the model's call and commit."""
+    return 5 * len(accs)
+
+
+def _worker_main(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(prog="python -m quadfmu.bench --worker")
+    p.add_argument("--worker", action="store_true")
+    p.add_argument("--scenario", type=Path, required=True)
+    p.add_argument("--build", choices=BUILDS, required=True)
+    p.add_argument("--split", action="store_true")
+    p.add_argument("--out", type=Path, required=True)
+    a = p.parse_args(argv)
+    a.out.write_text(json.dumps(worker(a.scenario, a.build, a.split)))
+    return 0
+
+
+def _spawn(scenario: Path, build_kind: str, split: bool, out: Path) -> dict:
+    env = dict(os.environ)
+    env.pop("QUADFMU_PURE", None)
+    cmd = [sys.executable, "-m", "quadfmu.bench", "--worker", "--scenario", str(scenario),
+           "--build", build_kind, "--out", str(out)] + (["--split"] if split else [])
+    p = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    if p.returncode != 0:
+        last = (p.stderr.strip().splitlines() or ["no output"])[-1]
+        raise RuntimeError(f"bench worker ({build_kind} models) failed: {last}")
+    return json.loads(out.read_text())
+
+
+# ----------------------------------------------------------------------------- RotorPy
+def rotorpy_figure_eight(repeat: int) -> dict | None:
+    """Median wall time of RotorPy's figure-eight example (its own vehicle, SE(3) controller
+    and minimum-snap trajectory), or None when RotorPy is not installed."""
+    try:
+        from rotorpy.environments import Environment
+        from rotorpy.vehicles.multirotor import Multirotor
+        from rotorpy.vehicles.crazyflie_params import quad_params
+        from rotorpy.controllers.quadrotor_control import SE3Control
+        from rotorpy.trajectories.minsnap import MinSnap
+    except Exception:
+        return None
+    import numpy as np
+    waypoints = np.array([[0, 0, 0], [1, 1, 0.5], [2, 0, 1], [1, -1, 0.5], [0, 0, 0],
+                          [-1, 1, 0.5], [-2, 0, 1], [-1, -1, 0.5], [0, 0, 0]], dtype=float)
+    walls, sim_s, steps = [], None, None
+    for _ in range(repeat):
+        env = Environment(vehicle=Multirotor(quad_params), controller=SE3Control(quad_params),
+                          trajectory=MinSnap(points=waypoints, v_avg=1.0), sim_rate=100, safety_margin=0.25)
+        t0 = time.perf_counter()
+        res = env.run(t_final=None, use_mocap=False, terminate=None, plot=False, animate_bool=False,
+                      verbose=False)
+        walls.append(time.perf_counter() - t0)
+        sim_s = float(res["time"][-1])
+        steps = len(res["time"])
+    med = statistics.median(walls)
+    return {"wall_s_median": med, "sim_s": sim_s, "steps": steps, "real_time_factor": sim_s / med}
+
+
+# ----------------------------------------------------------------------------- measure
+def measure(scenario_path: Path, repeat: int = 5) -> dict:
+    from quadfmu.fmus import build, compile as _compile
+
+    build.ensure_built(pure=False)
+    build.ensure_built(pure=True)
+    folder, why = _compile.ensure_compiled()
+    builds = BUILDS if folder is not None else ("pure",)
+    runs: dict[str, dict[str, list[float]]] = {b: {k: [] for k in KINDS} for b in builds}
+    splits: dict[str, dict] = {}
+    models: dict[str, str] = {}
+    sim_s = steps = None
+    with tempfile.TemporaryDirectory(prefix="quadfmu_bench_") as tmp:
+        for r in range(repeat):
+            for b in builds:
+                res = _spawn(scenario_path, b, r == 0, Path(tmp) / f"{b}-{r}.json")
+                models[b] = res["models"]
+                for k in KINDS:
+                    runs[b][k].append(res[k])
+                sim_s, steps = res["sim_s"], res["steps"]
+                if "split" in res:
+                    splits[b] = res["split"]
+    out: dict = {"scenario": str(scenario_path), "repeat": repeat, "sim_s": sim_s, "steps": steps,
+                 "models": models, "not_compiled": None if folder is not None else why}
+    for b in builds:
+        out[b] = {}
+        for k in KINDS:
+            med = statistics.median(runs[b][k])
+            out[b][k] = {"wall_s_median": med, "wall_s_all": runs[b][k], "real_time_factor": sim_s / med,
+                         "us_per_step": 1e6 * med / steps}
+        out[b]["fmi_over_in_process"] = out[b]["fmi"]["wall_s_median"] / out[b]["in_process"]["wall_s_median"]
+        out[b]["split"] = splits.get(b)
+    if "compiled" in out:
+        out["speedup"] = {k: out["pure"][k]["wall_s_median"] / out["compiled"][k]["wall_s_median"] for k in KINDS}
+    out["rotorpy"] = rotorpy_figure_eight(repeat)
+    return out
+
+
+# ----------------------------------------------------------------------------- command
 def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO,
                    help="scenario file or name (default: lemniscate)")
-    p.add_argument("--repeat", type=int, default=5, help="runs per path (default 5)")
+    p.add_argument("--repeat", type=int, default=5, help="rounds: runs per path and build (default 5)")
     p.add_argument("--json", metavar="FILE", help="also write the figures to FILE as JSON")
+
+
+_UNIT_ORDER = ("plant", "reference", "position", "attitude")
+
+
+def _split_rows(split: dict, steps: int) -> list[tuple[str, float, float | None]]:
+    """(part, us per step, of which model us per step) rows of an instrumented run."""
+    units = split["units"]
+    names = [u for u in _UNIT_ORDER if u in units] + sorted(u for u in units if u not in _UNIT_ORDER)
+    n = split["steps"]
+    rows = [(u, 1e6 * units[u]["unit_s"] / n, 1e6 * units[u]["model_s"] / n) for u in names]
+    master = 1e6 * (split["wall_s"] - sum(units[u]["unit_s"] for u in names)) / n
+    rows.append(("master", master, None))
+    rows.append(("(timers)", 1e6 * split["timer_s"] / n, None))
+    return rows
 
 
 def command(args: argparse.Namespace, scenarios=None) -> int:
@@ -60,12 +272,45 @@ def command(args: argparse.Namespace, scenarios=None) -> int:
         raise UsageError(f"--repeat must be >= 1, got {args.repeat}")
     path = resolve_scenario_path(args.scenario, scenarios)
     res = measure(path, args.repeat)
-    print(f"{path.name}: {res['sim_s']:.2f} s simulated, {res['steps']} steps, median of {args.repeat} runs each")
-    print(f"  {'path':<12} {'wall [s]':>9} {'x real time':>12} {'us/step':>9}")
-    for kind, label in (("fmi", "FMI (fmpy)"), ("in_process", "in-process")):
-        r = res[kind]
-        print(f"  {label:<12} {r['wall_s_median']:9.3f} {r['real_time_factor']:12.1f} {r['us_per_step']:9.1f}")
-    print(f"  FMI / in-process: {res['fmi_over_in_process']:.2f}")
+    steps = res["steps"]
+    builds = [b for b in BUILDS if b in res]
+    print(f"{path.name}: {res['sim_s']:.2f} s simulated, {steps} steps, median of {args.repeat} runs each")
+    if res["not_compiled"]:
+        print(f"  no compiled models: {res['not_compiled']}")
+    print(f"  {'models':<9} {'path':<12} {'wall [s]':>9} {'x real time':>12} {'us/step':>9}")
+    for b in builds:
+        for kind, label in (("fmi", "FMI (fmpy)"), ("in_process", "in-process")):
+            r = res[b][kind]
+            print(f"  {b:<9} {label:<12} {r['wall_s_median']:9.3f} {r['real_time_factor']:12.1f} "
+                  f"{r['us_per_step']:9.1f}")
+    for b in builds:
+        print(f"  FMI / in-process, {b}: {res[b]['fmi_over_in_process']:.2f}")
+    if "speedup" in res:
+        print(f"  compiled / pure speed-up: in-process {res['speedup']['in_process']:.2f}x, "
+              f"FMI {res['speedup']['fmi']:.2f}x")
+    print("  cost of one step, in-process, instrumented run [us]: unit (model + adapter)")
+    header = "  " + f"{'part':<10}" + "".join(f"{b:>26}" for b in builds)
+    print(header)
+    rows = {b: _split_rows(res[b]["split"], steps) for b in builds if res[b].get("split")}
+    for i, (part, _, _) in enumerate(next(iter(rows.values()))):
+        line = f"  {part:<10}"
+        for b in builds:
+            _, us, model = rows[b][i]
+            cell = f"{us:.1f}" + (f" ({model:.1f} + {us - model:.1f})" if model is not None else "")
+            line += f"{cell:>26}"
+        print(line)
+    rp = res["rotorpy"]
+    if rp is None:
+        print("  RotorPy: not installed (pip install rotorpy), no comparison")
+    else:
+        print(f"  RotorPy figure-eight: {rp['sim_s']:.2f} s simulated in {rp['wall_s_median']:.3f} s, "
+              f"{rp['real_time_factor']:.1f} x real time")
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
     return 0
+
+
+if __name__ == "__main__":
+    if "--worker" in sys.argv[1:]:
+        sys.exit(_worker_main(sys.argv[1:]))
+    sys.exit(2)

@@ -68,8 +68,16 @@ def _module_file(module: str) -> Path | None:
         return None
     if len(parts) > 1 and parts[1] not in _PACKAGES + ("paper",):
         return None
-    if module in _compile.MODULES:              # its source, also while the compiled one is in use
+    # a model module: its source, without importing it (the process may still choose the
+    # compiled build); a name inside a module (``from m import X``) is not a module, and
+    # find_spec would import m to look for it
+    if module in _compile.MODULES:
         return _compile.source_file(module)
+    parent = module.rpartition(".")[0]
+    if parent:
+        pf = _module_file(parent)
+        if pf is not None and pf.name != "__init__.py":
+            return None
     try:
         spec = importlib.util.find_spec(module)
     except (ImportError, ValueError):          # ``from quadfmu import __version__``: not a module

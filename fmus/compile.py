@@ -34,6 +34,7 @@ from __future__ import annotations
 import hashlib
 import importlib.abc
 import importlib.machinery
+import importlib.metadata
 import importlib.util
 import os
 import shutil
@@ -64,8 +65,15 @@ CFLAGS = "-O2 -ffp-contract=off"
 #: the environment variable that keeps a process on the pure-Python models
 PURE_ENV = "QUADFMU_PURE"
 
-_HERE = Path(__file__).resolve().parent
-_ROOT = _HERE.parent
+
+
+def _package_dir(package: str) -> Path:
+    """The folder of a quadfmu package (``quadfmu.plant`` is ``plant/`` in a clone,
+    ``site-packages/quadfmu/plant/`` when installed); packages only, never a model module."""
+    spec = importlib.util.find_spec(package)
+    if spec is None or not spec.submodule_search_locations:
+        raise ImportError(f"{package} is not a package")
+    return Path(list(spec.submodule_search_locations)[0])
 
 
 class CompileUnavailable(Exception):
@@ -78,9 +86,21 @@ def abi_suffix() -> str:
 
 
 def source_file(module: str) -> Path:
-    """The .py source of a compiled module (``quadfmu.plant.dynamics`` -> plant/dynamics.py)."""
-    parts = module.split(".")
-    return _ROOT / parts[1] / (parts[2] + ".py")
+    """The .py source of a model module (``quadfmu.plant.dynamics`` -> plant/dynamics.py)."""
+    package, _, leaf = module.rpartition(".")
+    return _package_dir(package) / (leaf + ".py")
+
+
+#: the other files the type check reads (packages and the gains, which is not compiled)
+_READ = {"quadfmu/__init__.py": ("quadfmu", "__init__.py"),
+         "quadfmu/paper/__init__.py": ("quadfmu.paper", "__init__.py"),
+         "quadfmu/plant/__init__.py": ("quadfmu.plant", "__init__.py"),
+         "quadfmu/controllers/__init__.py": ("quadfmu.controllers", "__init__.py"),
+         "quadfmu/controllers/gains.py": ("quadfmu.controllers", "gains.py")}
+
+
+def _read_files() -> dict[str, Path]:
+    return {rel: _package_dir(pkg) / name for rel, (pkg, name) in _READ.items()}
 
 
 def _extension_path(module: str) -> str:
@@ -97,10 +117,9 @@ def mypyc_version() -> str | None:
     if spec is None:
         return None
     try:
-        from mypy.version import __version__
-    except Exception:
+        return importlib.metadata.version("mypy")
+    except importlib.metadata.PackageNotFoundError:
         return None
-    return __version__
 
 
 def plan(pure: bool = False) -> tuple[bool, str]:
@@ -126,9 +145,9 @@ def content_key() -> str:
     for module in MODULES:
         h.update(module.encode())
         h.update(source_file(module).read_bytes())
-    for f in ("app/__init__.py", "paper/__init__.py", "plant/__init__.py", "controllers/__init__.py",
-              "controllers/gains.py"):          # read by the type check
-        h.update((_ROOT / f).read_bytes())
+    for rel, f in sorted(_read_files().items()):
+        h.update(rel.encode())
+        h.update(f.read_bytes())
     h.update(Path(__file__).read_bytes())
     return h.hexdigest()[:16]
 
@@ -155,11 +174,7 @@ ignore_errors = True
 def _stage(dest: Path) -> list[str]:
     """The package layout mypyc needs (quadfmu/, quadfmu/paper, plant/, controllers/);
     returns the files to compile, relative to dest."""
-    copies = {"quadfmu/__init__.py": _ROOT / "app" / "__init__.py",
-              "quadfmu/paper/__init__.py": _ROOT / "paper" / "__init__.py",
-              "quadfmu/plant/__init__.py": _ROOT / "plant" / "__init__.py",
-              "quadfmu/controllers/__init__.py": _ROOT / "controllers" / "__init__.py",
-              "quadfmu/controllers/gains.py": _ROOT / "controllers" / "gains.py"}
+    copies = _read_files()
     files = []
     for module in MODULES:
         rel = "/".join(module.split(".")) + ".py"

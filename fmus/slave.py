@@ -95,6 +95,7 @@ class QuadfmuSlave(Fmi2Slave):
             self._declare(port, Fmi2Causality.output, Fmi2Variability.continuous, Fmi2Initial.calculated)
         self._fixed_vrs = frozenset(self.vr[n] for port in self.PARAMETERS for n in port.names)
         self._checked = {(op, t): None for op in ("get", "set") for t in _TYPES}
+        self._fast = {}              # (op, type) -> the read or write of the checked list
         self._initialized = False
         self._real_in_vrs = [self.vr[n] for port in self.INPUTS if port.type == "Real" for n in port.names]
         self._out0 = self.vr[self.OUTPUTS[0].names[0]] if self.OUTPUTS else len(self._values)
@@ -225,26 +226,65 @@ class QuadfmuSlave(Fmi2Slave):
                 bad.append(i)
         return bad
 
+    def _accept(self, key, vrs):
+        """Remember a checked value-reference list with a function that reads (``get``) or
+        writes (``set``, Real only) exactly those entries of the store: a host repeats the
+        same lists every step, so the per-step work is one slice or one generated statement
+        instead of a loop over the value references."""
+        checked = list(vrs)
+        self._checked[key] = checked
+        n = len(checked)
+        if not n or (key[0] == "set" and key[1] != "Real"):
+            self._fast[key] = None
+            return
+        a = checked[0]
+        span = checked == list(range(a, a + n))
+        if key[0] == "get":
+            if span:
+                self._fast[key] = lambda v, a=a, b=a + n: v[a:b]
+            elif n == 1:
+                self._fast[key] = lambda v, i=a: [v[i]]
+            else:
+                take = itemgetter(*checked)
+                self._fast[key] = lambda v: list(take(v))
+            return
+        if span:
+            source = f"def put(s, x):\n    s[{a}:{a + n}] = x\n"
+        else:
+            source = "def put(s, x):\n    " + ", ".join(f"s[{i}]" for i in checked) + ", = x\n"
+        scope: dict = {}
+        exec(compile(source, f"<{type(self).__name__} set>", "exec"), scope)
+        self._fast[key] = scope["put"]
+
     def _get(self, vrs, typ):
         if self._stale and not self._initialized and self.model is not None:
             self._refresh(None)          # initialization mode: outputs follow the inputs
         v = self._values
-        if vrs != self._checked[("get", typ)]:
-            bad = self._invalid(vrs, typ, False)
-            if bad:
-                # fmi2Error semantics (the instance is not continued) without an exception:
-                # every later doStep is refused until a reset or a restored FMU state
-                self.refuse(f"{self.instance_name}: fmi2Get{typ}: value references {bad} are not "
-                            f"{typ} variables of this FMU (returned as NaN / 0)")
-                blank = float("nan") if typ == "Real" else _CAST[typ]()
-                return [v[i] if i not in bad else blank for i in vrs]
-            self._checked[("get", typ)] = list(vrs)
+        key = ("get", typ)
+        if vrs == self._checked[key]:
+            take = self._fast[key]
+            return take(v) if take is not None else []
+        bad = self._invalid(vrs, typ, False)
+        if bad:
+            # fmi2Error semantics (the instance is not continued) without an exception:
+            # every later doStep is refused until a reset or a restored FMU state
+            self.refuse(f"{self.instance_name}: fmi2Get{typ}: value references {bad} are not "
+                        f"{typ} variables of this FMU (returned as NaN / 0)")
+            blank = float("nan") if typ == "Real" else _CAST[typ]()
+            return [v[i] if i not in bad else blank for i in vrs]
+        self._accept(key, vrs)
         return [v[i] for i in vrs]
 
     def _set(self, vrs, values, typ):
         self._stale = self._lazy
         store = self._values
-        if vrs != self._checked[("set", typ)]:
+        key = ("set", typ)
+        if vrs == self._checked[key]:
+            put = self._fast[key]
+            if put is not None and len(values) == len(vrs):
+                put(store, values)
+                return
+        else:
             bad = self._invalid(vrs, typ, True)
             if bad:
                 self.refuse(f"{self.instance_name}: fmi2Set{typ}: value references {bad} are not {typ} "
@@ -255,7 +295,7 @@ class QuadfmuSlave(Fmi2Slave):
                     if i not in bad:
                         store[i] = cast(x)
                 return
-            self._checked[("set", typ)] = list(vrs)
+            self._accept(key, vrs)
         if typ == "Real":
             for i, x in zip(vrs, values):
                 store[i] = x

@@ -254,7 +254,6 @@ class QuadrotorPlant:
             self.landed = False                         # lift-off
         if h == 0.0:
             return
-        f = self._rates
         G = (b[0], b[1], self.g + b[2])
         px, py, pz = self.p
         vx, vy, vz = self.v
@@ -265,17 +264,17 @@ class QuadrotorPlant:
         h2 = 0.5 * hs
         h6 = hs / 6.0
         for _ in range(n):
-            a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11, a12 = f(
+            a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11, a12 = self._rates(
                 aT, G, tau, vx, vy, vz, qx, qy, qz, qw, wx, wy, wz)
-            b0, b1, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11, b12 = f(
+            b0, b1, b2, b3, b4, b5, b6, b7, b8, b9, b10, b11, b12 = self._rates(
                 aT, G, tau, vx + h2 * a3, vy + h2 * a4, vz + h2 * a5,
                 qx + h2 * a6, qy + h2 * a7, qz + h2 * a8, qw + h2 * a9,
                 wx + h2 * a10, wy + h2 * a11, wz + h2 * a12)
-            c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11, c12 = f(
+            c0, c1, c2, c3, c4, c5, c6, c7, c8, c9, c10, c11, c12 = self._rates(
                 aT, G, tau, vx + h2 * b3, vy + h2 * b4, vz + h2 * b5,
                 qx + h2 * b6, qy + h2 * b7, qz + h2 * b8, qw + h2 * b9,
                 wx + h2 * b10, wy + h2 * b11, wz + h2 * b12)
-            d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11, d12 = f(
+            d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11, d12 = self._rates(
                 aT, G, tau, vx + hs * c3, vy + hs * c4, vz + hs * c5,
                 qx + hs * c6, qy + hs * c7, qz + hs * c8, qw + hs * c9,
                 wx + hs * c10, wy + hs * c11, wz + hs * c12)
