@@ -176,32 +176,34 @@ def _spawn(scenario: Path, build_kind: str, split: bool, out: Path) -> dict:
 
 
 # ----------------------------------------------------------------------------- RotorPy
-def rotorpy_figure_eight(repeat: int) -> dict | None:
-    """Median wall time of RotorPy's figure-eight example (its own vehicle, SE(3) controller
-    and minimum-snap trajectory), or None when RotorPy is not installed."""
+def rotorpy_figure_eight(repeat: int, t_final: float = 20.0) -> dict | None:
+    """Median wall time of RotorPy's minimal example flying a figure-eight (its Crazyflie
+    vehicle model, SE(3) controller and the Lissajous trajectory with frequencies 1:2, at
+    100 Hz, no wind, ``t_final`` seconds), or None when RotorPy is not installed."""
     try:
-        from rotorpy.environments import Environment
-        from rotorpy.vehicles.multirotor import Multirotor
-        from rotorpy.vehicles.crazyflie_params import quad_params
+        import numpy as np
         from rotorpy.controllers.quadrotor_control import SE3Control
-        from rotorpy.trajectories.minsnap import MinSnap
+        from rotorpy.environments import Environment
+        from rotorpy.trajectories.lissajous_traj import TwoDLissajous
+        from rotorpy.vehicles.crazyflie_params import quad_params
+        from rotorpy.vehicles.multirotor import Multirotor
     except Exception:
         return None
-    import numpy as np
-    waypoints = np.array([[0, 0, 0], [1, 1, 0.5], [2, 0, 1], [1, -1, 0.5], [0, 0, 0],
-                          [-1, 1, 0.5], [-2, 0, 1], [-1, -1, 0.5], [0, 0, 0]], dtype=float)
-    walls, sim_s, steps = [], None, None
+    walls, steps = [], None
     for _ in range(repeat):
         env = Environment(vehicle=Multirotor(quad_params), controller=SE3Control(quad_params),
-                          trajectory=MinSnap(points=waypoints, v_avg=1.0), sim_rate=100, safety_margin=0.25)
+                          trajectory=TwoDLissajous(A=1.0, B=1.0, a=1.0, b=2.0, height=1.0), sim_rate=100)
+        env.vehicle.initial_state = {"x": np.array([1.0, 0.0, 1.0]), "v": np.zeros(3),
+                                     "q": np.array([0.0, 0.0, 0.0, 1.0]), "w": np.zeros(3),
+                                     "wind": np.zeros(3), "rotor_speeds": np.full(4, 1788.53)}
         t0 = time.perf_counter()
-        res = env.run(t_final=None, use_mocap=False, terminate=None, plot=False, animate_bool=False,
+        res = env.run(t_final=t_final, use_mocap=False, terminate=False, plot=False, animate_bool=False,
                       verbose=False)
         walls.append(time.perf_counter() - t0)
-        sim_s = float(res["time"][-1])
         steps = len(res["time"])
     med = statistics.median(walls)
-    return {"wall_s_median": med, "sim_s": sim_s, "steps": steps, "real_time_factor": sim_s / med}
+    return {"wall_s_median": med, "wall_s_all": walls, "sim_s": t_final, "steps": steps,
+            "real_time_factor": t_final / med}
 
 
 # ----------------------------------------------------------------------------- measure
@@ -238,7 +240,7 @@ def measure(scenario_path: Path, repeat: int = 5) -> dict:
         out[b]["split"] = splits.get(b)
     if "compiled" in out:
         out["speedup"] = {k: out["pure"][k]["wall_s_median"] / out["compiled"][k]["wall_s_median"] for k in KINDS}
-    out["rotorpy"] = rotorpy_figure_eight(repeat)
+    out["rotorpy"] = rotorpy_figure_eight(min(repeat, 3), 10.0)
     return out
 
 
