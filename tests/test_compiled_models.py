@@ -177,3 +177,19 @@ def test_a_process_never_mixes_compiled_and_pure_models(compiled_folder, monkeyp
     ok, why = _compile.activate(compiled_folder)
     assert not ok and "already imported" in why
     assert _compile.active() is None and _compile.models_in_use() == "pure"
+
+
+def test_without_mypyc_the_build_says_so_and_the_fmus_are_pure(tmp_path, monkeypatch, capfd):
+    monkeypatch.setattr(_compile.importlib.util, "find_spec",
+                        lambda name, *a: None if name == "mypyc" else _find_spec(name, *a))
+    assert _compile.mypyc_version() is None
+    assert _compile.ensure_compiled() == (None, _compile.plan()[1])
+    built = build.build_all(tmp_path / "out", names=["QuadReference"])
+    err = capfd.readouterr().err
+    lines = [l for l in err.splitlines() if "models" in l and l.startswith("quadfmu build:")]
+    assert len(lines) == 1 and "pure-Python models" in lines[0] and "pip install mypy" in lines[0], err
+    with zipfile.ZipFile(built["QuadReference"]) as zf:
+        assert not [n for n in zf.namelist() if n.endswith(".so") and n.startswith("resources/")]
+
+
+_find_spec = __import__("importlib.util").util.find_spec
