@@ -249,15 +249,20 @@ def fake_build_module(fx_fmus, fx_classes, calls):
         calls.append("ensure_built")
         return dict(fx_fmus)
 
-    def build_all(out_dir):
-        calls.append(("build_all", Path(out_dir)))
+    def build_all(out_dir, pure=False):
+        calls.append(("build_all", Path(out_dir), pure))
         return dict(fx_fmus)
 
     def slave_classes():
         calls.append("slave_classes")
         return dict(fx_classes)
 
+    def use_compiled_models():
+        calls.append("use_compiled_models")
+        return "pure"
+
     mod.ensure_built, mod.build_all, mod.slave_classes = ensure_built, build_all, slave_classes
+    mod.use_compiled_models = use_compiled_models
     return mod
 
 
@@ -266,16 +271,19 @@ def test_cli_resolves_model_names_through_the_builder(tmp_path, fx_fmus, fx_clas
     monkeypatch.setitem(sys.modules, "quadfmu.fmus.build", fake_build_module(fx_fmus, fx_classes, calls))
     write(tmp_path)
     assert cli.main(["run", str(tmp_path / "chain.toml"), "--out", str(tmp_path / "a"), "--no-plots"]) == 0
-    assert calls == ["ensure_built"]
+    # the FMUs run in this process: with its models, the compiled ones when present
+    assert calls == ["ensure_built", "use_compiled_models"]
     assert cli.main(["run", str(tmp_path / "chain.toml"), "--out", str(tmp_path / "b"), "--no-plots",
                      "--in-process"]) == 0
-    assert calls[-1] == "slave_classes"
+    assert calls[-2:] == ["use_compiled_models", "slave_classes"]
     a = (tmp_path / "a" / "timeseries.csv").read_text()
     b = (tmp_path / "b" / "timeseries.csv").read_text()
     assert a == b
     assert cli.main(["build", "--out", str(tmp_path / "built")]) == 0
-    assert calls[-1] == ("build_all", tmp_path / "built")
+    assert calls[-1] == ("build_all", tmp_path / "built", False)
     assert "OrchFxGain" in capsys.readouterr().out
+    assert cli.main(["build", "--out", str(tmp_path / "pure"), "--pure"]) == 0
+    assert calls[-1] == ("build_all", tmp_path / "pure", True)
 
 
 def test_the_command_line_lists_every_command_the_readme_documents():
