@@ -160,8 +160,12 @@ def _loader_plan() -> tuple[bool, str]:
 
 
 def _models_plan(pure: bool) -> tuple[bool, str]:
-    """Whether the FMUs will carry compiled models (see :func:`quadfmu.fmus.compile.plan`)."""
-    return _compile.plan(pure)
+    """Whether the FMUs will carry compiled models (see :func:`quadfmu.fmus.compile.plan`;
+    not when compiling these sources failed before)."""
+    ok, why = _compile.plan(pure)
+    if ok and _compile.failed_before():
+        return False, "compiling them failed before"
+    return ok, why
 
 
 def content_hash(pure: bool = False) -> str:
@@ -262,6 +266,8 @@ def ensure_built(cache_dir=None, pure: bool = False) -> dict[str, Path]:
     """The FMUs for the current sources (with compiled models unless ``pure``), built once
     per content hash."""
     cache = Path(cache_dir) if cache_dir else default_cache_dir()
+    if not pure:
+        _compile.ensure_compiled()          # first, so that the key says what the FMUs carry
     target = cache / content_hash(pure)
     paths = {name: target / f"{name}.fmu" for name in SLAVES}
     if all(p.exists() for p in paths.values()):

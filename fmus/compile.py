@@ -250,15 +250,23 @@ def ensure_compiled(cache: Path | None = None) -> tuple[Path | None, str]:
     tmp = Path(tempfile.mkdtemp(prefix="partial_", dir=base))
     try:
         compile_models(tmp)
-        if target.exists():
-            shutil.rmtree(target, ignore_errors=True)
-        os.replace(tmp, target)
+        try:
+            os.replace(tmp, target)              # atomic: a folder is complete or absent
+        except OSError:
+            pass                                 # another process put it there first
     except CompileUnavailable as e:
         failed.write_text(str(e) + "\n")
         return None, str(e)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    if not all(f.is_file() for _, f in extensions(target)):
+        return None, f"{target} is incomplete; delete it to compile again"
     return target, ""
+
+
+def failed_before() -> bool:
+    """Whether compiling the present sources failed before (remembered in the cache)."""
+    return (cache_dir() / content_key()).with_suffix(".failed").is_file()
 
 
 # ------------------------------------------------------------------ in-process use

@@ -193,3 +193,24 @@ def test_without_mypyc_the_build_says_so_and_the_fmus_are_pure(tmp_path, monkeyp
 
 
 _find_spec = __import__("importlib.util").util.find_spec
+
+
+def test_a_failed_compilation_falls_back_to_pure_and_is_not_retried(tmp_path, monkeypatch, capfd):
+    """A C compiler that fails (here ``false``): the build says why in one line, the FMUs are
+    pure, and the failure is remembered for these sources, so the next build does not retry."""
+    if _compile.mypyc_version() is None or shutil.which("false") is None:
+        pytest.skip("needs mypyc and the false command")
+    monkeypatch.setenv("QUADFMU_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", "false")
+    folder, why = _compile.ensure_compiled()
+    assert folder is None and why.startswith("mypyc failed"), why
+    assert _compile.failed_before()
+    assert _compile.ensure_compiled() == (None, why)            # remembered, not compiled again
+    built = build.build_all(tmp_path / "out", names=["QuadReference"], loader=False)
+    err = capfd.readouterr().err
+    lines = [l for l in err.splitlines() if "models" in l and l.startswith("quadfmu build:")]
+    assert len(lines) == 1 and "pure-Python models" in lines[0] and "mypyc failed" in lines[0], err
+    with zipfile.ZipFile(built["QuadReference"]) as zf:
+        assert not [n for n in zf.namelist() if n.endswith(".so") and n.startswith("resources/")]
+    # the FMU cache key says pure too, so that deleting the .failed file builds compiled FMUs
+    assert build._models_plan(False) == (False, "compiling them failed before")
