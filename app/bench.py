@@ -140,15 +140,10 @@ def worker(scenario: Path, build_kind: str, split: bool) -> dict:
         r = run_scenario(renamed, resolver=timed, in_process=True, plots=False)
         if r.status != "completed":
             raise RuntimeError(f"instrumented run of {scenario}: {r.status}: {r.message}")
-        calls = _calls_per_step(accs, r)
+        calls = 5 * len(accs)           # timed calls per step: set, step, get, the model's two
         out["split"] = {"wall_s": r.wall_s, "steps": r.steps, "timer_s": _timer_cost() * calls * r.steps,
                         "units": {i: {"unit_s": a["unit"], "model_s": a["model"]} for i, a in accs.items()}}
     return out
-
-
-def _calls_per_step(accs: dict, r) -> int:
-    """Timed calls per step: set, step, get per unit, and the model's call and commit."""
-    return 5 * len(accs)
 
 
 def _worker_main(argv: list[str]) -> int:

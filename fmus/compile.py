@@ -40,7 +40,6 @@ import os
 import shutil
 import subprocess
 import sys
-import sysconfig
 import tempfile
 from pathlib import Path
 
@@ -64,7 +63,6 @@ SHARED = GROUP + "__mypyc"
 CFLAGS = "-O2 -ffp-contract=off"
 #: the environment variable that keeps a process on the pure-Python models
 PURE_ENV = "QUADFMU_PURE"
-
 
 
 def _package_dir(package: str) -> Path:
