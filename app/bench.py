@@ -333,8 +333,12 @@ def _sweep_command(args: argparse.Namespace, path: Path) -> int:
 
     if args.rounds < 1 or args.runs < args.rounds or args.runs % args.rounds:
         raise UsageError(f"--runs ({args.runs}) must be a positive multiple of --rounds ({args.rounds})")
+    build.use_compiled_models()           # this process and every worker: the compiled models if any
     res = bench_sweep(path, build.ensure_built(), grid=[SWEEP_AXIS.format(n=args.runs // args.rounds)],
-                      rounds=args.rounds, progress=lambda m: print(m, file=sys.stderr, flush=True))
+                      rounds=args.rounds, progress=lambda m: print(m, file=sys.stderr, flush=True),
+                      worker_init=build.use_compiled_models)
+    res["models"] = build.use_compiled_models()
+    print(f"models: {res['models']}")
     print(format_bench(res))
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2) + "\n")

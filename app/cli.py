@@ -78,7 +78,8 @@ def _resolver(args):
 
 def _sweep(args: argparse.Namespace) -> int:
     args.scenario = str(resolve_scenario_path(args.scenario, scenarios_dir()))
-    return sweep.run(args, _resolver)
+    # every worker process runs the same build of the models as this one (compiled when present)
+    return sweep.run(args, _resolver, worker_init=_builder().use_compiled_models)
 
 
 COMMANDS: dict[str, Command] = {

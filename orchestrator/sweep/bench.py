@@ -117,7 +117,7 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
                 tie: Sequence[str] = (), rounds: int = 4,
                 engines: Sequence[tuple[str, int, str | None]] = ENGINES,
                 out_dir: Path | None = None, progress: Callable[[str], None] | None = None,
-                burn_s: float = 1.0) -> dict[str, Any]:
+                burn_s: float = 1.0, worker_init: Callable[[], Any] | None = None) -> dict[str, Any]:
     """Run the design ``rounds`` times on each engine and measure it (see the module
     docstring)."""
     sc = load_scenario(scenario)
@@ -143,7 +143,8 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
                     continue
                 cpu0 = _cpu_s()
                 res = run_sweep(prep, tmp / label, workers=workers, dask=dask, plots=False,
-                                progress=False, note=lambda m: None, overwrite=True)
+                                progress=False, note=lambda m: None, overwrite=True,
+                                worker_init=worker_init)
                 cpus.setdefault(label, []).append(_cpu_s() - cpu0)
                 overheads.setdefault(label, []).append(res.start_s + res.stop_s)
                 if res.not_executed or res.ran != n:

@@ -84,7 +84,8 @@ def _err(message: str) -> int:
     return EXIT_BAD_INPUT
 
 
-def run(args: argparse.Namespace, resolver_factory: Callable[[argparse.Namespace], Any]) -> int:
+def run(args: argparse.Namespace, resolver_factory: Callable[[argparse.Namespace], Any],
+        worker_init: Callable[[], Any] | None = None) -> int:
     out: Path | None = args.out
     try:
         if args.workers is not None and args.workers < 1:
@@ -108,7 +109,7 @@ def run(args: argparse.Namespace, resolver_factory: Callable[[argparse.Namespace
         for line in prep.design.describe():
             print(f"  {line}")
         result = run_sweep(prep, out, workers=args.workers, dask=args.dask, resume=args.resume,
-                           overwrite=args.overwrite, plots=not args.no_plots)
+                           overwrite=args.overwrite, plots=not args.no_plots, worker_init=worker_init)
     except ScenarioError as e:
         return _err(str(e))
     except (DesignError, OutputExists, RowFileError, DaskUnreachable) as e:

@@ -77,7 +77,8 @@ class SweepJob:
     fmus: dict[str, str]                      # absolute .fmu path -> sha256 of its content
     layout: Layout
     algorithm: str | None = None
-    options: dict[str, Any] = field(default_factory=dict)
+    options: dict[str, Any] = field(default_factory=dict)   # reuse; worker_init: a picklable
+                                                            # function every worker calls first
 
 
 class WorkerContext:
@@ -95,6 +96,9 @@ class WorkerContext:
         self.layout = job.layout
         self.local_paths = dict(local_paths) if local_paths else {}
         self.reuse = job.options.get("reuse", True) if reuse is None else reuse
+        init = job.options.get("worker_init")
+        if init is not None:       # the application's set-up of a worker, before any FMU loads
+            init()
         self._scenarios: dict[str | None, Scenario] = {}
         for variant, sc in job.scenarios.items():
             if self.local_paths:

@@ -116,10 +116,14 @@ class SweepResult:
 def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
               dask: str | None = None, resume: bool = False, overwrite: bool = False,
               plots: bool = True, progress: bool = True, stream=None,
-              note: Callable[[str], None] | None = None, reuse: bool = True) -> SweepResult:
+              note: Callable[[str], None] | None = None, reuse: bool = True,
+              worker_init: Callable[[], Any] | None = None) -> SweepResult:
     """Run the points not yet in DIR/runs.csv and write DIR/runs.csv, runs.parquet
     (with pyarrow), design.json, summary.json, summary.md and the plots.
 
+    ``worker_init`` (a picklable module-level function) is called by every worker, this
+    process included, before it loads an FMU: an application's set-up of the process (such
+    as which build of its models the FMUs it loads should import).
     ``reuse=False`` gives every run fresh FMU instances (loaded, instantiated and freed
     per run) instead of resetting a worker's instances: the benchmark's reference.
 
@@ -133,7 +137,7 @@ def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
     workers = workers or default_workers()
     layout = prep.layout
     job = dataclasses.replace(prep.job, job_id=f"{prep.job.job_id}-{'reuse' if reuse else 'fresh'}",
-                              options={**prep.job.options, "reuse": reuse})
+                              options={**prep.job.options, "reuse": reuse, "worker_init": worker_init})
     # everything that can refuse (a Dask scheduler, runs.csv) before anything is written
     t_start = time.perf_counter()
     conn = engines.DaskConnection(dask, workers) if dask is not None else None
