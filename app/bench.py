@@ -333,11 +333,13 @@ def _sweep_command(args: argparse.Namespace, path: Path) -> int:
 
     if args.rounds < 1 or args.runs < args.rounds or args.runs % args.rounds:
         raise UsageError(f"--runs ({args.runs}) must be a positive multiple of --rounds ({args.rounds})")
-    build.use_compiled_models()           # this process and every worker: the compiled models if any
+    # every engine on the build of the models this process runs (the compiled one when it could
+    # take it; a fresh worker process takes it only when asked)
+    models = build.use_compiled_models()
     res = bench_sweep(path, build.ensure_built(), grid=[SWEEP_AXIS.format(n=args.runs // args.rounds)],
                       rounds=args.rounds, progress=lambda m: print(m, file=sys.stderr, flush=True),
-                      worker_init=build.use_compiled_models)
-    res["models"] = build.use_compiled_models()
+                      worker_init=build.use_compiled_models if models == "compiled" else None)
+    res["models"] = models
     print(f"models: {res['models']}")
     print(format_bench(res))
     if args.json:

@@ -78,8 +78,11 @@ def _resolver(args):
 
 def _sweep(args: argparse.Namespace) -> int:
     args.scenario = str(resolve_scenario_path(args.scenario, scenarios_dir()))
-    # every worker process runs the same build of the models as this one (compiled when present)
-    return sweep.run(args, _resolver, worker_init=_builder().use_compiled_models)
+    # every worker process runs the build of the models this process runs: the compiled one
+    # when this process could take it (a fresh worker process takes it only when asked)
+    b = _builder()
+    compiled = b.use_compiled_models() == "compiled"
+    return sweep.run(args, _resolver, worker_init=b.use_compiled_models if compiled else None)
 
 
 COMMANDS: dict[str, Command] = {
