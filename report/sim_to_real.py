@@ -25,14 +25,13 @@ the table), 2 on bad input.
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import os
 from pathlib import Path
 
 import numpy as np
 
-from quadfmu.plant import rotors as rotors_model
-from quadfmu.plant import sensors as sensors_model
 
 SCENARIO = "ardrone-experiment"
 #: Table 2 of the paper: RMSE of the experiment per axis, m
@@ -52,39 +51,47 @@ def _expand(fmu: str, params: dict) -> dict:
     return out
 
 
-#: the ideal value of every parameter an effect switches (the models' IDEAL, no drag, no wind)
-IDEAL = {
-    **_expand("rotors", rotors_model.IDEAL),
-    **_expand("sensors", sensors_model.IDEAL),
-    **_expand("plant", {"drag": (0.0, 0.0, 0.0)}),
-    **_expand("wind", {"b0": (0.0, 0.0, 0.0), "u_mean": (0.0, 0.0, 0.0), "sigma_gust": (0.0, 0.0, 0.0)}),
-}
+@functools.lru_cache(maxsize=None)
+def _tables() -> tuple[dict, dict, tuple]:
+    """(IDEAL, DEFAULTS, EFFECTS), read from the models when first needed, so that importing
+    this module (as the command line does for every command) imports no model module and
+    the process can still choose the compiled build of the models.
 
+    IDEAL: the ideal value of every parameter an effect switches (the models' IDEAL, no drag,
+    no wind). DEFAULTS: the models' defaults, for a parameter the scenario does not set.
+    EFFECTS: (label, the parameters that keep the scenario's values, the rest set to IDEAL[,
+    a factor on the kept values: the sensitivity to an assumed figure])."""
+    from quadfmu.plant import rotors as rotors_model
+    from quadfmu.plant import sensors as sensors_model
 
-def _keys(fmu: str, *names: str) -> tuple:
-    return tuple(k for k in IDEAL if any(k == f"{fmu}.{n}" or k.startswith(f"{fmu}.{n}_") for n in names))
+    ideal = {
+        **_expand("rotors", rotors_model.IDEAL),
+        **_expand("sensors", sensors_model.IDEAL),
+        **_expand("plant", {"drag": (0.0, 0.0, 0.0)}),
+        **_expand("wind", {"b0": (0.0, 0.0, 0.0), "u_mean": (0.0, 0.0, 0.0), "sigma_gust": (0.0, 0.0, 0.0)}),
+    }
+    defaults = {**_expand("rotors", rotors_model.DEFAULTS), **_expand("sensors", sensors_model.DEFAULTS)}
 
+    def keys(fmu: str, *names: str) -> tuple:
+        return tuple(k for k in ideal if any(k == f"{fmu}.{n}" or k.startswith(f"{fmu}.{n}_") for n in names))
 
-#: the models' defaults, for a parameter the scenario does not set
-DEFAULTS = {**_expand("rotors", rotors_model.DEFAULTS), **_expand("sensors", sensors_model.DEFAULTS)}
+    effects = (
+        ("motor lag", keys("rotors", "t_motor")),
+        ("rotor limits and PWM", keys("rotors", "f_max", "pwm_levels")),
+        ("rotors (lag, limits, PWM)", keys("rotors", "t_motor", "f_max", "pwm_levels")),
+        ("sensor noise", keys("sensors", "sigma_p", "sigma_att", "sigma_w")),
+        ("latency", keys("sensors", "latency", "gyro_latency")),
+        ("velocity estimation", keys("sensors", "velocity")),
+        ("gyro bias", keys("sensors", "gyro_bias")),
+        ("drag", keys("plant", "drag")),
+        ("wind", keys("wind", "b0", "u_mean", "sigma_gust")),
+        ("motor lag x 0.4", keys("rotors", "t_motor"), 0.4),
+        ("motor lag x 0.4 with limits and PWM", keys("rotors", "t_motor", "f_max", "pwm_levels"), 0.4),
+        ("drag x 0.5", keys("plant", "drag"), 0.5),
+        ("drag x 2", keys("plant", "drag"), 2.0),
+    )
+    return ideal, defaults, effects
 
-#: (label, the parameters that keep the scenario's values, the rest set to IDEAL[, a factor
-#: on the kept values: the sensitivity to an assumed figure])
-EFFECTS = (
-    ("motor lag", _keys("rotors", "t_motor")),
-    ("rotor limits and PWM", _keys("rotors", "f_max", "pwm_levels")),
-    ("rotors (lag, limits, PWM)", _keys("rotors", "t_motor", "f_max", "pwm_levels")),
-    ("sensor noise", _keys("sensors", "sigma_p", "sigma_att", "sigma_w")),
-    ("latency", _keys("sensors", "latency", "gyro_latency")),
-    ("velocity estimation", _keys("sensors", "velocity")),
-    ("gyro bias", _keys("sensors", "gyro_bias")),
-    ("drag", _keys("plant", "drag")),
-    ("wind", _keys("wind", "b0", "u_mean", "sigma_gust")),
-    ("motor lag x 0.4", _keys("rotors", "t_motor"), 0.4),
-    ("motor lag x 0.4 with limits and PWM", _keys("rotors", "t_motor", "f_max", "pwm_levels"), 0.4),
-    ("drag x 0.5", _keys("plant", "drag"), 0.5),
-    ("drag x 2", _keys("plant", "drag"), 2.0),
-)
 
 #: the parameters a factor scales (the others of an effect's set keep their values)
 SCALED = ("rotors.t_motor", "plant.drag_x", "plant.drag_y", "plant.drag_z")
@@ -95,6 +102,7 @@ def _with(sc, keep: tuple | None, factor: float = 1.0):
     kept ones of SCALED multiplied by ``factor`` (``keep=None``: the scenario as it stands)."""
     if keep is None:
         return sc
+    IDEAL, DEFAULTS, _ = _tables()
     for key, value in IDEAL.items():
         fmu, var = key.split(".", 1)
         params = sc.fmus[fmu].parameters
@@ -109,7 +117,7 @@ def _rows(path: Path, resolver, in_process: bool):
     from quadfmu.orchestrator import load_scenario, run_scenario
 
     cases = [("ideal chain (every effect off)", (), 1.0)]
-    cases += [(f"{e[0]} alone", e[1], e[2] if len(e) > 2 else 1.0) for e in EFFECTS]
+    cases += [(f"{e[0]} alone", e[1], e[2] if len(e) > 2 else 1.0) for e in _tables()[2]]
     cases.append(("all together (the scenario)", None, 1.0))
     rows = []
     for label, keep, factor in cases:

@@ -214,3 +214,12 @@ def test_a_failed_compilation_falls_back_to_pure_and_is_not_retried(tmp_path, mo
         assert not [n for n in zf.namelist() if n.endswith(".so") and n.startswith("resources/")]
     # the FMU cache key says pure too, so that deleting the .failed file builds compiled FMUs
     assert build._models_plan(False) == (False, "compiling them failed before")
+
+
+def test_the_command_line_imports_no_model_module_before_a_command_chooses_the_build():
+    """The compiled models can only be put in place before the first model module is
+    imported; importing the command line (every command does) must leave that choice open."""
+    code = ("import sys; from quadfmu import cli; from quadfmu.fmus import compile as c; "
+            "print(','.join(m for m in sys.modules if m.startswith(('quadfmu.plant.', 'quadfmu.controllers.'))))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "", f"imported with the command line: {out.stdout.strip()}"

@@ -236,9 +236,10 @@ def test_the_effects_switch_exactly_their_parameters():
     """Each row of the sim-to-real table differs from the ideal chain only in the parameters
     of its effect, which keep the scenario's values."""
     base = load_scenario(ARDRONE)
-    for label, keep, *factor in sim_to_real.EFFECTS:
+    ideal_values, _, effects = sim_to_real._tables()
+    for label, keep, *factor in effects:
         sc = sim_to_real._with(load_scenario(ARDRONE), keep, *factor)
-        for key, ideal in sim_to_real.IDEAL.items():
+        for key, ideal in ideal_values.items():
             fmu, var = key.split(".", 1)
             got = sc.fmus[fmu].parameters.get(var)
             if key not in keep:
