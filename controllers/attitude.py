@@ -35,7 +35,7 @@ from typing import Iterator
 from quadfmu import paper
 from quadfmu.plant.kinematics import (Mat3, Quat, Vec3, cross, matTvec, matvec, qconj, qmul, rotation,
                                       transpose)
-from quadfmu.plant.validation import ParameterError, inertia, nonnegative, positive
+from quadfmu.plant.validation import ParameterError, inertia, nonnegative, positive, one_of
 from .gains import ATTITUDE_CONVERSIONS, attitude_gains
 
 
@@ -85,8 +85,7 @@ class BacksteppingAttitudeController:
         self.J: Mat3 = inertia(J)[0]
         self.g = positive("g", g)
         self.k1 = nonnegative("k1", k1)
-        if conversion not in ATTITUDE_CONVERSIONS:
-            raise ParameterError("conversion", f"must be one of {ATTITUDE_CONVERSIONS}, got {conversion!r}")
+        one_of("conversion", conversion, ATTITUDE_CONVERSIONS)
         G = self.gains = attitude_gains(Q_q, Q_w, Q_qi, R_q, conversion)
         # K_w, K_q, K_i as plain float 3-vectors, for the 100 Hz path
         self._k_w: Vec3 = (float(G.k_w[0]), float(G.k_w[1]), float(G.k_w[2]))

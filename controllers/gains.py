@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from quadfmu.plant.validation import ParameterError, finite, positive
+from quadfmu.plant.validation import ParameterError, finite, positive, one_of
 
 ATTITUDE_CONVERSIONS = ("paper", "exact")
 
@@ -368,8 +368,7 @@ def convert_exact(K1: float, K2: float, K3: float) -> tuple[float, float, float]
 
 def attitude_gains(Q_q, Q_w, Q_qi, R_q, conversion: str = "paper") -> AttitudeGains:
     """K_w, K_q, K_i per body axis from Table 1's weights (Section 4)."""
-    if conversion not in ATTITUDE_CONVERSIONS:
-        raise ParameterError("attitude_gains", f"must be one of {ATTITUDE_CONVERSIONS}, got {conversion!r}")
+    one_of("attitude_gains", conversion, ATTITUDE_CONVERSIONS)
     K1, K2, K3 = attitude_lqr(Q_q, Q_w, Q_qi, R_q)
     conv = convert_paper if conversion == "paper" else convert_exact
     k_w, k_q, k_i = zip(*(conv(K1[i], K2[i], K3[i]) for i in range(3)))

@@ -56,7 +56,7 @@ from typing import Any
 from quadfmu import paper
 from quadfmu.plant.kinematics import (E3, ZERO3, Mat3, Quat, Vec3, cross, dot, matTvec, matvec, norm,
                                       q_yaw, qmul, rotation)
-from quadfmu.plant.validation import ParameterError, finite, in_open_interval, positive
+from quadfmu.plant.validation import ParameterError, finite, in_open_interval, positive, one_of
 from . import saturation as S
 from .gains import select_gains
 
@@ -271,11 +271,9 @@ class PositionControllerBase:
             raise ParameterError("a_takeoff", f"must lie in [0, T_max/m - g) = "
                                               f"[0, {self.T_max / self.m - self.g:.6g}), got {a_takeoff}")
         self.use_integral = bool(use_integral)
-        if coupling not in COUPLINGS:
-            raise ParameterError("coupling", f"must be one of {COUPLINGS}, got {coupling!r}")
+        one_of("coupling", coupling, COUPLINGS)
         self.coupling_form = coupling
-        if w_dot_estimate not in W_DOT_ESTIMATES:
-            raise ParameterError("w_dot_estimate", f"must be one of {W_DOT_ESTIMATES}, got {w_dot_estimate!r}")
+        one_of("w_dot_estimate", w_dot_estimate, W_DOT_ESTIMATES)
         self.w_dot_estimate = w_dot_estimate
         # every law uses the same gains: (A18) from q1, q2, q3, or explicit k_p, k_v, k_eta
         G = self.gains = select_gains(q1, q2, q3, k_p, k_v, k_eta)

@@ -125,7 +125,7 @@ from typing import NamedTuple
 from urllib.parse import unquote, urlparse
 
 from quadfmu import paper
-from quadfmu.plant.validation import ParameterError, finite, integer, nonnegative, positive, vector
+from quadfmu.plant.validation import ParameterError, finite, integer, nonnegative, positive, vector, one_of
 
 
 class ReferenceSample(NamedTuple):
@@ -509,8 +509,7 @@ class ReferenceGenerator:
                  omega=0.5, climb_rate=0.0, turns=1.0, phase0=0.0, yaw_mode="fixed",
                  waypoints="", waypoint_times="", speed=1.0, table_file="", governor=False,
                  m=paper.M, T_max=paper.T_MAX, g=paper.G, k_margin=1.0, governor_ramp=3.0):
-        if kind not in KINDS:
-            raise ParameterError("kind", f"must be one of {KINDS}, got {kind!r}")
+        one_of("kind", kind, KINDS)
         self.kind = kind
         # every number is checked, whatever the kind uses (an FMU refuses any invalid one)
         self.p0 = vector("p0", p0)
@@ -529,8 +528,7 @@ class ReferenceGenerator:
         self.climb_rate = finite("climb_rate", climb_rate)
         self.turns = positive("turns", turns)
         self.phase0 = finite("phase0", phase0)
-        if yaw_mode not in YAW_MODES:
-            raise ParameterError("yaw_mode", f"must be one of {YAW_MODES}, got {yaw_mode!r}")
+        one_of("yaw_mode", yaw_mode, YAW_MODES)
         self.yaw_mode = yaw_mode
         self.speed = positive("speed", speed)
         self.f_n = positive("f_n", f_n)

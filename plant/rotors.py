@@ -102,7 +102,7 @@ import math
 
 from quadfmu import paper
 
-from .validation import ParameterError, integer, nonnegative, positive, vector
+from .validation import ParameterError, integer, nonnegative, positive, vector, one_of
 
 CONFIGS = ("x", "plus")
 PWM_LAWS = ("linear", "quadratic")
@@ -189,8 +189,7 @@ class RotorSet:
                  t_motor=DEFAULTS["t_motor"], f_min=DEFAULTS["f_min"], f_max=DEFAULTS["f_max"],
                  pwm_levels=DEFAULTS["pwm_levels"], pwm_law=DEFAULTS["pwm_law"], h=DEFAULTS["h"],
                  f0=None):
-        if config not in CONFIGS:
-            raise ParameterError("config", f"must be one of {CONFIGS}, got {config!r}")
+        one_of("config", config, CONFIGS)
         self.config = config
         self.arm = positive("arm", arm)
         self.kappa = positive("kappa", kappa)
@@ -205,8 +204,7 @@ class RotorSet:
             raise ParameterError("pwm_levels", "must be 0 (no quantisation) or >= 2, got 1")
         if self.pwm_levels and self.f_max == 0.0:
             raise ParameterError("pwm_levels", "PWM quantisation needs an upper limit f_max > 0")
-        if pwm_law not in PWM_LAWS:
-            raise ParameterError("pwm_law", f"must be one of {PWM_LAWS}, got {pwm_law!r}")
+        one_of("pwm_law", pwm_law, PWM_LAWS)
         self.pwm_law = pwm_law
         self.h = positive("h", h)
         f0 = (self.f_min,) * 4 if f0 is None else vector("f0", f0, 4)

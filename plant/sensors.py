@@ -90,7 +90,7 @@ import math
 import random
 
 from .kinematics import qmul
-from .validation import ParameterError, finite, integer, nonnegative, vector
+from .validation import ParameterError, finite, integer, nonnegative, vector, one_of
 
 VELOCITY_SOURCES = ("estimate", "true")
 #: Random numbers drawn per sample: n_p (3), n_q (3), n_w (3), the dropout uniform (1).
@@ -188,8 +188,7 @@ class QuadSensors:
         if not 0.0 <= self.dropout < 1.0:
             raise ParameterError("dropout", f"must be a probability in [0, 1), got {self.dropout}")
         self.gyro_bias = vector("gyro_bias", gyro_bias)
-        if velocity not in VELOCITY_SOURCES:
-            raise ParameterError("velocity", f"must be one of {VELOCITY_SOURCES}, got {velocity!r}")
+        one_of("velocity", velocity, VELOCITY_SOURCES)
         self.velocity = velocity
         self.v_cutoff = nonnegative("v_cutoff", v_cutoff)
         self.seed = seed_value("seed", seed)

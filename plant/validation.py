@@ -27,6 +27,13 @@ def finite(name: str, value: object) -> float:
     return x
 
 
+def one_of(name: str, value: object, choices: tuple[str, ...]) -> str:
+    """``value`` when it is one of ``choices`` (a model's options: a kind, a mode)."""
+    if value not in choices:
+        raise ParameterError(name, f"must be one of {choices}, got {value!r}")
+    return str(value)
+
+
 def positive(name: str, value: object) -> float:
     x = finite(name, value)
     if x <= 0.0:
