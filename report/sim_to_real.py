@@ -200,7 +200,7 @@ def _document(rows, sc_name: str, out: Path, figs: list[Path]) -> str:
     for r in rows:
         ok = r["status"] == "completed"
         cells = [_num(x) if ok else "—" for x in r["rmse"]] + [_num(r["peak"]) if ok else "—"]
-        run = r["status"] if ok else f"{r['status']}: {r['message'][:120]}".replace("|", "/")
+        run = r["status"] if ok else f"{r['status']}: {r['message']}".replace("|", "\\|")
         lines.append(f"| {r['label']} | " + " | ".join(cells) + f" | {run} |")
     lines.append("| Table 2 (AR.Drone 2.0 experiment) | " + " | ".join(f"{x:.4f}" for x in TABLE2)
                  + " | — | measured |")
