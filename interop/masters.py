@@ -497,6 +497,13 @@ ENGINES = {"libcosim": run_libcosim, "ecos": run_ecos, "container": run_containe
 ENGINE_ALGORITHMS = {"libcosim": ("jacobi",), "ecos": ("jacobi",), "container": ("jacobi", "gauss-seidel")}
 
 
+#: how to install an engine that is missing (they come with quadfmu's test extras)
+ENGINE_INSTALL = {
+    "libcosim": "pip install 'quadfmu[test]' (or: pip install libcosimpy)",
+    "ecos": "pip install 'quadfmu[test]' (or: pip install ecospy) and apt-get install libtbb12",
+}
+
+
 def engine_available(engine: str) -> tuple[bool, str]:
     """Whether the engine's Python package and native libraries load here, and why not."""
     try:
@@ -511,7 +518,7 @@ def engine_available(engine: str) -> tuple[bool, str]:
         else:
             return False, f"unknown engine {engine!r}"
     except (ImportError, OSError) as e:
-        hint = " (Ecos needs Debian's libtbb12: apt-get install libtbb12)" if engine == "ecos" else ""
+        hint = f"; install it with: {ENGINE_INSTALL[engine]}" if engine in ENGINE_INSTALL else ""
         return False, f"{type(e).__name__}: {e}{hint}"
     return True, ""
 
