@@ -242,3 +242,19 @@ def test_the_sweep_benchmark_runs_every_engine_on_the_same_rows(tmp_path):
     assert 0 < res["cpu_burn"][0]["ratio"] <= 2.5
     assert res["reuse"]["runs_each"] == 4
     assert "reuse saving per run" in format_bench(res)
+
+
+def test_workers_import_their_parents_package_after_an_fmu_put_its_models_on_the_path(tmp_path, monkeypatch):
+    """A Python FMU host puts the FMU's resources/ first on sys.path, and a quadfmu FMU's
+    resources/ hold its models as a partial package named quadfmu. Workers started from such
+    a process (spawn copies sys.path) must still import the package their parent runs."""
+    partial = tmp_path / "resources"
+    (partial / "quadfmu").mkdir(parents=True)
+    (partial / "quadfmu" / "__init__.py").write_text("# the models only, as inside an FMU\n")
+    monkeypatch.syspath_prepend(str(partial))
+    prep = prepare(grid=["probe.gain=[0.5, 1.5]"])
+    serial = sweep(prep, tmp_path / "serial", workers=1)
+    pool = sweep(prep, tmp_path / "pool", workers=2)
+    assert all(r["status"] == "completed" for r in pool.rows), [r.get("message") for r in pool.rows]
+    assert csv_lines(tmp_path / "pool" / "runs.csv") == csv_lines(tmp_path / "serial" / "runs.csv")
+    assert len(serial.rows) == len(pool.rows) > 0

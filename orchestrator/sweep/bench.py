@@ -42,6 +42,7 @@ from typing import Any, Callable, Mapping, Sequence
 from quadfmu.orchestrator import load_scenario
 
 from .design import parse_cli_design
+from .engines import spawn_path
 from .point import WorkerContext
 from .runner import prepare_sweep, run_sweep
 
@@ -81,7 +82,9 @@ def cpu_burn_ratio(seconds: float = 1.0) -> dict[str, float]:
     _burn(200_000)
     n = max(10_000, int(200_000 * seconds / max(time.perf_counter() - t, 1e-6)))
     ctx = multiprocessing.get_context("spawn")
-    with ctx.Pool(2) as pool:
+    with spawn_path():
+        pool = ctx.Pool(2)
+    with pool:
         pool.map(_burn, [1000, 1000])              # both workers up
         t = time.perf_counter()
         pool.map(_burn, [n], chunksize=1)

@@ -25,6 +25,7 @@ stopped its workers; the rows handed to ``sink`` so far are the sweep's result.
 from __future__ import annotations
 
 import collections
+import contextlib
 import logging
 import multiprocessing
 import multiprocessing.connection
@@ -137,6 +138,30 @@ class _Slot:
     point: Point | None = None
 
 
+@contextlib.contextmanager
+def spawn_path():
+    """``sys.path`` as a process started now should inherit it (the ``spawn`` start method
+    copies it): without the folders that hold another package of this package's name. An
+    FMU's ``resources/`` holds the models it runs as such a package, and a Python FMU host
+    (pythonfmu) puts that folder first on the path of the process that loads the FMU; a
+    worker started from that process would import that partial package instead of its
+    parent's."""
+    top = __name__.split(".")[0]
+    module = sys.modules.get(top)
+    own = Path(module.__file__).resolve().parent.parent if getattr(module, "__file__", None) else None
+    saved = list(sys.path)
+
+    def foreign(entry: str) -> bool:
+        folder = Path(entry or ".")
+        return (folder / top).is_dir() and folder.resolve() != own
+
+    sys.path[:] = [e for e in saved if not foreign(e)]
+    try:
+        yield
+    finally:
+        sys.path[:] = saved
+
+
 def run_processes(job: SweepJob, points: Iterable[Point], sink: Sink, workers: int,
                   note: Note = print, start_method: str = "spawn") -> None:
     mp = multiprocessing.get_context(start_method)
@@ -148,7 +173,8 @@ def run_processes(job: SweepJob, points: Iterable[Point], sink: Sink, workers: i
         parent, child = mp.Pipe()
         proc = mp.Process(target=_pool_worker, args=(child, job), daemon=True,
                           name="quadfmu-sweep-worker")
-        proc.start()
+        with spawn_path():
+            proc.start()
         child.close()
         return _Slot(proc, parent)
 
@@ -270,7 +296,7 @@ class DaskConnection:
         self.address = address
         self.cluster = None
         if address == "local":
-            with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+            with dask.config.set({"distributed.scheduler.allowed-failures": 0}), spawn_path():
                 self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                             dashboard_address=None, silence_logs=logging.CRITICAL)
             self.client = Client(self.cluster)
