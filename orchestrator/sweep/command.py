@@ -9,7 +9,7 @@
 :func:`configure` adds the options to a parser; :func:`run` runs the command and
 returns its exit code: 0 when every run of the design has a verdict (whatever the
 pass rate), 1 when runs could not be executed (a worker died twice on one, a worker
-could not start), 2 on bad input (the scenario, the design, the FMUs, an unreachable
+could not start, the Dask scheduler went away), 2 on bad input (the scenario, the design, the FMUs, an unreachable
 Dask scheduler, --dask without dask installed), 130 on Ctrl-C. Bad input is one line
 on stderr and nothing runs.
 
@@ -26,7 +26,7 @@ from typing import Any, Callable
 from quadfmu.orchestrator import ScenarioError, load_scenario
 
 from .design import DesignError, merge_designs, parse_cli_design, parse_file_design
-from .engines import DaskUnavailable, DaskUnreachable, EngineError, import_dask
+from .engines import DaskLost, DaskUnavailable, DaskUnreachable, EngineError, import_dask
 from .rows import RowFileError
 from .runner import OutputExists, default_workers, prepare_sweep, run_sweep
 
@@ -118,6 +118,10 @@ def run(args: argparse.Namespace, resolver_factory: Callable[[argparse.Namespace
         return _err(f"quadfmu sweep: {e}")
     except EngineError as e:
         print(f"quadfmu sweep: {e}", file=sys.stderr)
+        return EXIT_NOT_EXECUTED
+    except DaskLost as e:
+        where = f" in {out / 'runs.csv'}" if out is not None else ""
+        print(f"quadfmu sweep: {e}; the rows so far are{where}, --resume continues", file=sys.stderr)
         return EXIT_NOT_EXECUTED
     except KeyboardInterrupt:
         where = f" in {out / 'runs.csv'}" if out is not None else ""

@@ -14,13 +14,19 @@ stopped its workers; the rows handed to ``sink`` so far are the sweep's result.
   share one interpreter per process, so processes and not threads). Workers ignore
   SIGINT; the parent stops them.
 * ``run_dask``: tasks on a Dask cluster (``"local"`` starts a LocalCluster of
-  ``workers`` single-threaded worker processes). The job and the .fmu files are sent
-  to every worker once; a worker writes the files into its cache folder by content
-  hash and runs one task at a time (a lock per process). At most as many tasks are
-  in flight as the cluster has threads, so that a worker that dies takes only the
-  run it was doing with it. On a LocalCluster the scheduler gives up on a task at
-  the first worker death (allowed-failures = 0) and the sweep retries it once; a
-  remote scheduler keeps its own setting, and the sweep retries once more.
+  ``workers`` single-threaded worker processes, with the settings of DASK_QUIET). The
+  job and the .fmu files go to every worker once, as a worker plugin (dask_tasks); a
+  worker writes the files into its cache folder by content hash and runs one task at a
+  time (a lock per process). A task carries a batch of points: one at first, then as
+  many as run in about DASK_BATCH_S by the runs measured so far (short runs), and it
+  returns their rows as tuples. At most as many tasks are in flight as the cluster has
+  threads, so that a worker that dies takes only the runs of its task with it: they are
+  run again, one point per task, and a point whose worker dies alone is tried once more.
+  On a LocalCluster the scheduler gives up on a task at the first worker death
+  (allowed-failures = 0); a remote scheduler keeps its own setting (it runs the task of a
+  worker that died elsewhere itself, up to allowed-failures times), and the sweep retries
+  once more. A scheduler that stays out of reach for DASK_LOST_S ends the sweep with
+  DaskLost (the rows so far are kept; --resume continues).
 """
 from __future__ import annotations
 
@@ -31,7 +37,9 @@ import multiprocessing
 import multiprocessing.connection
 import os
 import signal
+import statistics
 import sys
+import time
 import threading
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,10 +48,10 @@ from typing import Any, Callable, Iterable, Sequence
 from quadfmu.orchestrator import ScenarioError
 
 from .design import Point
-from .point import SweepJob, WorkerContext, local_fmu_copy, run_point
+from .point import SweepJob, WorkerContext, run_point
 
 __all__ = ["run_serial", "run_processes", "run_dask", "DaskConnection", "EngineError", "DaskUnavailable",
-           "DaskUnreachable", "DASK_HINT", "RETRIES"]
+           "DaskUnreachable", "DaskLost", "DASK_HINT", "RETRIES", "DASK_QUIET"]
 
 Sink = Callable[[dict], None]
 Note = Callable[[str], None]
@@ -63,6 +71,10 @@ class DaskUnavailable(Exception):
 
 class DaskUnreachable(Exception):
     """--dask ADDRESS that cannot be reached: exit code 2."""
+
+
+class DaskLost(Exception):
+    """The Dask scheduler went away during the sweep: exit code 1, --resume continues."""
 
 
 def _lost_message(tries: int) -> str:
@@ -247,33 +259,6 @@ def run_processes(job: SweepJob, points: Iterable[Point], sink: Sink, workers: i
 # --------------------------------------------------------------------------- Dask
 
 
-class _Bundle:
-    """The .fmu files of a sweep, sent once to every Dask worker."""
-
-    def __init__(self, files: dict[str, tuple[str, str, bytes]]):
-        self.files = files          # job path -> (sha256, file name, content)
-
-
-_DASK_LOCK = threading.Lock()
-_DASK_CONTEXTS: dict[str, WorkerContext] = {}
-
-
-def _dask_task(job: SweepJob, bundle: _Bundle, point: Point):
-    with _DASK_LOCK:
-        ctx = _DASK_CONTEXTS.get(job.job_id)
-        if ctx is None:
-            for old in _DASK_CONTEXTS.values():
-                old.close()
-            _DASK_CONTEXTS.clear()
-            local = {path: str(local_fmu_copy(digest, data, name))
-                     for path, (digest, name, data) in bundle.files.items()}
-            ctx = _DASK_CONTEXTS[job.job_id] = WorkerContext(job, local)
-        try:
-            return ("row", run_point(ctx, point))
-        except ScenarioError as e:
-            return ("scenario-error", e.file, e.key, e.message)
-
-
 def import_dask():
     try:
         import dask
@@ -285,6 +270,24 @@ def import_dask():
 
 #: how long to wait for a Dask scheduler given by address
 DASK_CONNECT_TIMEOUT = "10s"
+#: how long the scheduler may be out of reach during a sweep before the sweep gives up
+DASK_LOST_S = 15.0
+DASK_POLL_S = 0.5
+#: a task carries as many points as run in about this many seconds (measured as the
+#: sweep goes; the first tasks carry one), at most DASK_MAX_BATCH
+DASK_BATCH_S = 0.5
+DASK_MAX_BATCH = 64
+#: the LocalCluster's settings for long CPU-bound tasks: the statistical profiler (which
+#: samples the task's stack every 10 ms), the event-loop health check (every 20 ms) and
+#: the resource monitors (every 0.1 s and 0.5 s) wake every worker up often and cost CPU
+#: that the runs then lack; a remote cluster can be started with the same settings as
+#: environment variables (docs/sweeps.md)
+DASK_QUIET = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 
 class DaskConnection:
@@ -296,7 +299,7 @@ class DaskConnection:
         self.address = address
         self.cluster = None
         if address == "local":
-            with dask.config.set({"distributed.scheduler.allowed-failures": 0}), spawn_path():
+            with dask.config.set({"distributed.scheduler.allowed-failures": 0, **DASK_QUIET}), spawn_path():
                 self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                             dashboard_address=None, silence_logs=logging.CRITICAL)
             self.client = Client(self.cluster)
@@ -316,61 +319,126 @@ class DaskConnection:
                 self.cluster.close()
 
 
+def _dask_files(job: SweepJob) -> dict[str, tuple[str, str, bytes]]:
+    return {path: (digest, Path(path).name, Path(path).read_bytes()) for path, digest in job.fmus.items()}
+
+
 def run_dask(job: SweepJob, points: Iterable[Point], sink: Sink, conn: DaskConnection,
              note: Note = print) -> None:
-    from distributed import as_completed
+    from distributed import wait
     from distributed.scheduler import KilledWorker
 
+    from . import dask_tasks
+
     client = conn.client
-    futures = []
+    names = job.layout.names
+    pending = collections.deque(points)
+    alone: set[str] = set()                 # run ids of a batch that lost its worker
+    tries: dict[str, int] = collections.Counter()
+    in_flight: dict[Any, list[Point]] = {}
+    per_run: collections.deque[float] = collections.deque(maxlen=16)
+    serial = iter(range(1 << 62))
+    plugin = dask_tasks.SweepPlugin(job, _dask_files(job))
+    registered = False
+
+    def threads() -> int:
+        info = client.scheduler_info()
+        return max(1, sum(w.get("nthreads", 1) for w in info.get("workers", {}).values()))
+
+    def batch_size(limit: int) -> int:
+        if not per_run:
+            return 1
+        run_s = statistics.median(per_run)
+        k = int(DASK_BATCH_S / max(run_s, 1e-6))
+        # the last batches small enough that every worker stays busy to the end
+        return max(1, min(k, DASK_MAX_BATCH, -(-len(pending) // (2 * limit))))
+
+    def submit(limit: int) -> None:
+        if pending[0].run_id in alone:
+            batch = [pending.popleft()]
+        else:
+            batch = []
+            k = batch_size(limit)
+            while pending and len(batch) < k and pending[0].run_id not in alone:
+                batch.append(pending.popleft())
+        f = client.submit(dask_tasks.run_batch, job.job_id, batch, pure=False, retries=0,
+                          key=f"quadfmu-sweep-{job.job_id}-{next(serial)}")
+        in_flight[f] = batch
+
+    def lost(batch: list[Point], why: str) -> None:
+        """The batch's worker died (or the scheduler gave up on it): a batch of several
+        points is run again one point per task; a point alone is tried again once."""
+        if len(batch) > 1:
+            note(f"a Dask worker died running {len(batch)} runs; running each of them again")
+            for p in reversed(batch):
+                alone.add(p.run_id)
+                pending.appendleft(p)
+            return
+        p = batch[0]
+        alone.add(p.run_id)
+        tries[p.run_id] += 1
+        if tries[p.run_id] <= RETRIES:
+            note(f"a Dask worker died running {p.run_id}; trying it again")
+            pending.appendleft(p)
+        else:
+            note(f"a Dask worker died running {p.run_id} again; recorded as not executed")
+            sink(job.layout.lost_row(p, _lost_message(tries[p.run_id])))
+
     try:
-        files = {path: (digest, Path(path).name, Path(path).read_bytes())
-                 for path, digest in job.fmus.items()}
-        job_f = client.scatter(job, broadcast=True, hash=False)
-        bundle_f = client.scatter(_Bundle(files), broadcast=True, hash=False)
-        pending = collections.deque(points)
-        tries: dict[str, int] = collections.Counter()
-        ac = as_completed()
-        by_key: dict[str, Point] = {}
-
-        def threads() -> int:
-            info = client.scheduler_info()
-            return max(1, sum(w.get("nthreads", 1) for w in info.get("workers", {}).values()))
-
-        def submit() -> None:
-            p = pending.popleft()
-            f = client.submit(_dask_task, job_f, bundle_f, p, pure=False, retries=0,
-                              key=f"quadfmu-sweep-{p.run_id}-{tries[p.run_id]}")
-            by_key[f.key] = p
-            futures.append(f)
-            ac.add(f)
-
+        client.register_plugin(plugin, name=plugin.name)
+        registered = True
         limit = threads()
-        for _ in range(min(limit, len(pending))):
-            submit()
-        for f in ac:
-            p = by_key.pop(f.key)
-            futures.remove(f)
+        while pending and len(in_flight) < limit:
+            submit(limit)
+        away = None                          # since when the scheduler is out of reach
+        while in_flight:
             try:
-                msg = f.result()
-            except KilledWorker:
-                tries[p.run_id] += 1
-                if tries[p.run_id] <= RETRIES:
-                    note(f"a Dask worker died running {p.run_id}; trying it again")
-                    pending.appendleft(p)
+                done, _ = wait(list(in_flight), timeout=DASK_POLL_S, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                done = set()
+            except Exception:                # the client lost its scheduler
+                if client.status == "running":
+                    raise
+                done = set()
+            if not done:
+                if client.status != "running":
+                    away = away or time.monotonic()
+                    if time.monotonic() - away > DASK_LOST_S:
+                        raise DaskLost(f"lost the Dask scheduler at {conn.address} "
+                                       f"({len(pending) + sum(map(len, in_flight.values()))} runs "
+                                       "not done)")
                 else:
-                    note(f"a Dask worker died running {p.run_id} again; recorded as not executed")
-                    sink(job.layout.lost_row(p, _lost_message(tries[p.run_id])))
-            except Exception as e:
-                sink(job.layout.lost_row(p, f"the task raised {type(e).__name__}: {e}"))
-            else:
+                    away = None
+                continue
+            for f in done:
+                batch = in_flight.pop(f)
+                try:
+                    msg = f.result()
+                except KilledWorker:
+                    lost(batch, "killed")
+                    continue
+                except Exception as e:
+                    if client.status != "running" or "Cancelled" in type(e).__name__:
+                        raise DaskLost(f"lost the Dask scheduler at {conn.address} "
+                                       f"({type(e).__name__})") from None
+                    for p in batch:
+                        sink(job.layout.lost_row(p, f"the task raised {type(e).__name__}: {e}"))
+                    continue
                 if msg[0] == "scenario-error":
                     raise _scenario_error(msg)
-                sink(msg[1])
+                _, values, seconds = msg
+                for v in values:
+                    sink(dict(zip(names, v)))
+                if values:
+                    per_run.append(seconds / len(values))
             if pending:
                 limit = threads()
-                while pending and len(futures) < limit:
-                    submit()
+                while pending and len(in_flight) < limit:
+                    submit(limit)
     finally:
-        if futures:
-            client.cancel(futures)
+        if in_flight and client.status == "running":
+            with contextlib.suppress(Exception):
+                client.cancel(list(in_flight))
+        if registered and client.status == "running":
+            with contextlib.suppress(Exception):
+                client.unregister_worker_plugin(plugin.name)

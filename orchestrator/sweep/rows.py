@@ -18,8 +18,11 @@ Columns, in order:
 ``runs.csv`` is written row by row (flushed after each) in the order the runs finish;
 numbers are written with Python's repr, which reads back bit for bit (nan, inf, -inf
 included); true/false for booleans; an empty cell for no value. ``--resume`` reads it
-back; when a run id appears more than once the last row counts. ``runs.parquet``
-(with pyarrow) holds the same rows with typed columns, one per run id.
+back (when a run id appears more than once the last row counts) and, before it runs
+anything, rewrites it without the lines of the rows it runs again (``executed =
+false``) and without repeated run ids, so that every run id has one line in runs.csv
+as in runs.parquet, which (with pyarrow) holds the same rows with typed columns.
+Within one invocation a run id is written once: a second row of it is not written.
 """
 from __future__ import annotations
 
@@ -183,6 +186,7 @@ class RowFile:
         self.path = Path(path)
         self.layout = layout
         self.rows: dict[str, dict[str, Any]] = {}
+        self._written: set[str] = set()
         if resume and self.path.exists():
             self._read()
             self._f = open(self.path, "a", encoding="utf-8", newline="")
@@ -216,6 +220,8 @@ class RowFile:
                     f"it has {', '.join(extra[:3])}" if extra else "its columns are in another order")
             raise RowFileError(f"{self.path}: its columns are not this sweep's ({what}); "
                                "choose another --out or --overwrite it")
+        lines: dict[str, list[str]] = {}     # run id -> the cells of its last line
+        count = 0
         for i, cells in enumerate(reader, start=2):
             if len(cells) != len(header):
                 raise RowFileError(f"{self.path}: line {i} has {len(cells)} cells, "
@@ -224,9 +230,33 @@ class RowFile:
                 row = self.layout.decode(cells)
             except ValueError as e:
                 raise RowFileError(f"{self.path}: line {i}: {e}") from None
-            self.rows[row["run_id"]] = row
+            count += 1
+            rid = row["run_id"]
+            self.rows.pop(rid, None)           # its place is that of its last line
+            lines.pop(rid, None)
+            self.rows[rid] = row
+            lines[rid] = cells
+        rerun = [rid for rid, r in self.rows.items() if not r["executed"]]
+        if rerun or count != len(lines):
+            for rid in rerun:
+                del self.rows[rid], lines[rid]
+            self._rewrite(list(lines.values()))
+
+    def _rewrite(self, kept: list[list[str]]) -> None:
+        """runs.csv with only these lines (the header first), replaced at once."""
+        tmp = self.path.with_name(self.path.name + ".partial")
+        with open(tmp, "w", encoding="utf-8", newline="") as f:
+            w = csv.writer(f, lineterminator="\n")
+            w.writerow(self.layout.names)
+            w.writerows(kept)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, self.path)
 
     def write(self, row: Mapping[str, Any]) -> None:
+        if row["run_id"] in self._written:
+            return
+        self._written.add(row["run_id"])
         self._f.write(self.layout.line(row))
         self._f.flush()
         self.rows[row["run_id"]] = dict(row)

@@ -127,8 +127,9 @@ def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
     ``reuse=False`` gives every run fresh FMU instances (loaded, instantiated and freed
     per run) instead of resetting a worker's instances: the benchmark's reference.
 
-    Raises KeyboardInterrupt on Ctrl-C after writing runs.parquet from the rows so far
-    (the summary is not written: --resume writes it)."""
+    Raises KeyboardInterrupt on Ctrl-C, and engines.DaskLost when the Dask scheduler went
+    away, after writing runs.parquet from the rows so far (the summary is not written:
+    --resume writes it)."""
     out_dir = Path(out_dir)
     csv_path = out_dir / "runs.csv"
     if csv_path.exists() and not (resume or overwrite):
@@ -170,6 +171,7 @@ def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
               else f"{min(workers, len(todo))} worker processes")
     t0 = time.perf_counter()
     interrupted = False
+    gone: engines.DaskLost | None = None
     try:
         if not todo:
             pass
@@ -181,6 +183,8 @@ def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
             engines.run_processes(job, todo, sink, workers, note=say)
     except KeyboardInterrupt:
         interrupted = True
+    except engines.DaskLost as e:
+        gone = e
     finally:
         if bar:
             bar.close()
@@ -194,6 +198,8 @@ def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
     parquet = write_parquet(out_dir / "runs.parquet", layout, sorted(rows, key=lambda r: r["run_id"]))
     if interrupted:
         raise KeyboardInterrupt
+    if gone is not None:
+        raise gone
     result = SweepResult(out_dir=out_dir, rows=rows, ran=ran, skipped=len(prep.points) - len(todo),
                          not_executed=sum(1 for r in rows if not r["executed"]),
                          interrupted=False, wall_s=wall, engine=engine, parquet=parquet,

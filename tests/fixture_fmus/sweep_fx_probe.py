@@ -10,8 +10,14 @@ do_step(t, h) they hold their values at t + h). Parameters:
 * ``exit_code``: when not 0, the first do_step ends the whole process with
   os._exit(exit_code): a crash that takes its host process with it;
 * ``delay_s``: seconds of sleep per step (a slow run);
-* ``trace_file``: when not empty, one line is appended to it per initialization
-  (counts the attempts at a run);
+* ``spare_file``: when not empty and that file exists, ``exit_code`` is ignored (a crash
+  that a later attempt no longer has);
+* ``trace_file``: when not empty, one line is appended to it per initialization, "PID GAIN
+  OFFSET" (counts the attempts at a run, and which process made each);
+* ``tokens_dir``: when not empty, the first do_step of a run takes a token, a file of that
+  folder (it deletes one; a file another process deleted first is not taken), and waits for
+  one while the folder has none (for at most 120 s): a test hands out tokens to let runs
+  finish one by one, and so knows that the others are still running;
 * ``count`` (Integer), ``flag`` (Boolean), ``label`` (String): typed parameters
   that change nothing.
 """
@@ -35,11 +41,14 @@ class SweepFxProbe(Fmi2Slave):
         self.exit_code = 0
         self.delay_s = 0.0
         self.trace_file = ""
+        self.spare_file = ""
+        self.tokens_dir = ""
         self.count = 0
         self.flag = False
         self.label = ""
         self.y = 0.0
         self.t = 0.0
+        self._token = True
         for name in ("gain", "offset", "fail_at", "raise_at", "delay_s"):
             self.register_variable(Real(name, causality=Fmi2Causality.parameter,
                                         variability=Fmi2Variability.fixed))
@@ -48,7 +57,7 @@ class SweepFxProbe(Fmi2Slave):
                                            variability=Fmi2Variability.fixed))
         self.register_variable(Boolean("flag", causality=Fmi2Causality.parameter,
                                        variability=Fmi2Variability.fixed))
-        for name in ("trace_file", "label"):
+        for name in ("trace_file", "spare_file", "tokens_dir", "label"):
             self.register_variable(String(name, causality=Fmi2Causality.parameter,
                                           variability=Fmi2Variability.fixed))
         self.register_variable(Real("y", causality=Fmi2Causality.output, initial=Fmi2Initial.exact))
@@ -61,11 +70,30 @@ class SweepFxProbe(Fmi2Slave):
         self.y = self.offset + self.gain * self.t
         if self.trace_file:
             with open(self.trace_file, "a") as f:
-                f.write(f"{os.getpid()}\n")
+                f.write(f"{os.getpid()} {self.gain!r} {self.offset!r}\n")
+        self._token = not self.tokens_dir
+
+    def _take_token(self):
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline:
+            try:
+                names = sorted(os.listdir(self.tokens_dir))
+            except OSError:
+                names = []
+            for name in names:
+                try:
+                    os.unlink(os.path.join(self.tokens_dir, name))
+                    return
+                except OSError:
+                    continue          # another process took that one
+            time.sleep(0.01)
 
     def do_step(self, current_time, step_size):
-        if self.exit_code:
+        if self.exit_code and not (self.spare_file and os.path.exists(self.spare_file)):
             os._exit(self.exit_code)
+        if not self._token:
+            self._token = True
+            self._take_token()
         if current_time >= self.raise_at - 1e-9:
             raise RuntimeError("the probe raised on purpose")
         if current_time >= self.fail_at - 1e-9:
