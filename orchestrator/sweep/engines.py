@@ -290,6 +290,14 @@ DASK_QUIET = {
 }
 
 
+def _quiet_dask_logs() -> None:
+    """Dask's own log lines off in this process (distributed's configuration gives some of
+    its loggers their own level): the sweep reports what happens in one line."""
+    names = [n for n in logging.root.manager.loggerDict if n == "distributed" or n.startswith("distributed.")]
+    for name in ["distributed", "distributed.client", *names]:
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
 class DaskConnection:
     """A client of a Dask scheduler (and the LocalCluster it started, for "local")."""
 
@@ -309,7 +317,7 @@ class DaskConnection:
             except (OSError, TimeoutError, ValueError, TypeError) as e:
                 detail = " ".join(str(e).split()) or type(e).__name__
                 raise DaskUnreachable(f"--dask {address}: cannot reach the Dask scheduler ({detail})") from None
-        logging.getLogger("distributed").setLevel(logging.CRITICAL)
+        _quiet_dask_logs()
 
     def close(self) -> None:
         try:
@@ -413,7 +421,12 @@ def run_dask(job: SweepJob, points: Iterable[Point], sink: Sink, conn: DaskConne
             for f in done:
                 batch = in_flight.pop(f)
                 try:
-                    msg = f.result()
+                    try:
+                        msg = f.result()
+                    finally:
+                        # the result's copy on the worker goes now: were that worker to die
+                        # later, the scheduler would otherwise run the task again to keep it
+                        f.release()
                 except KilledWorker:
                     lost(batch, "killed")
                     continue
