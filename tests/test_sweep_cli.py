@@ -100,19 +100,6 @@ def test_run_accepts_a_scenario_with_a_sweep_table(fmu_dir, tmp_path):
     assert code == 0
 
 
-def _wait_rows(path: Path, n: int, proc, timeout: float = 60.0) -> int:
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        if proc.poll() is not None:
-            pytest.fail(f"the sweep ended early ({proc.returncode}): {proc.stderr.read()}")
-        if path.exists():
-            rows = path.read_text().count("\n") - 1
-            if rows >= n:
-                return rows
-        time.sleep(0.05)
-    pytest.fail("no rows appeared")
-
-
 def _children(pid: int) -> list[int]:
     try:
         text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
@@ -129,22 +116,52 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+def _wait_for(what: str, ok, proc, timeout: float = 60.0) -> None:
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        if ok():
+            return
+        if proc.poll() is not None:
+            pytest.fail(f"{what}: the sweep ended early ({proc.returncode})")
+        time.sleep(0.02)
+    pytest.fail(f"{what}: not within {timeout} s")
+
+
+def _count_lines(path: Path) -> int:
+    return path.read_text().count("\n") if path.exists() else 0
+
+
 @pytest.mark.parametrize("workers", ["2", "1"])
 def test_ctrl_c_stops_cleanly_and_resume_finishes(fmu_dir, tmp_path, workers):
-    # 12 runs (2 gains, 2 offsets, 3 draws) of 100 steps of 3 to 5 ms: about 3 s on two
-    # workers, so Ctrl-C comes mid-sweep
-    out = tmp_path / "out"
+    # 12 runs (2 gains, 2 offsets, 3 draws); each run takes a token (a file of tokens/) at its
+    # first step and waits for one while there is none. Two tokens: two runs finish, and every
+    # worker is then inside a run, waiting (the probe's trace shows it started): Ctrl-C comes
+    # when the sweep is known to be mid-way, however slow the machine.
+    out, tokens, trace = tmp_path / "out", tmp_path / "tokens", tmp_path / "trace.txt"
+    tokens.mkdir()
+    for i in range(2):
+        (tokens / f"a{i}").touch()
     cmd = [sys.executable, "-m", "quadfmu", "sweep", PROBE, "--fmu-dir",
            str(fmu_dir), "--out", str(out), "--no-plots", "--workers", workers,
-           "--grid", "probe.gain=0.1:1:2", "--sample", "probe.delay_s=uniform(0.003, 0.005)"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+           "--grid", "probe.gain=0.1:1:2", "--grid", f"probe.tokens_dir='{tokens}'",
+           "--grid", f"probe.trace_file='{trace}'"]
+    printed = tmp_path / "stdout.txt"
+    with open(printed, "w") as stdout:
+        proc = subprocess.Popen(cmd, stdout=stdout, stderr=subprocess.PIPE, text=True,
+                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
     try:
-        _wait_rows(out / "runs.csv", 2, proc)
+        busy = int(workers)
+        _wait_for("two rows, then every worker in a run", lambda: _count_lines(out / "runs.csv") == 1 + 2
+                  and _count_lines(trace) == 2 + busy, proc)
         children = _children(proc.pid)
         assert len(children) >= (2 if workers == "2" else 0)
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
+        if workers == "1":
+            # this process lets the run in progress finish: once it said so, that run gets a token
+            _wait_for("the note that it stops after the run", lambda: "stopping after the run in progress"
+                      in printed.read_text(), proc)
+            (tokens / "b0").touch()
+        _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -153,10 +170,12 @@ def test_ctrl_c_stops_cleanly_and_resume_finishes(fmu_dir, tmp_path, workers):
     text = (out / "runs.csv").read_text()
     assert text.endswith("\n")
     rows = list(csv.DictReader(text.splitlines()))
-    assert 2 <= len(rows) < 12
+    assert len(rows) == (2 if workers == "2" else 3)        # the run in progress, with one worker
     time.sleep(0.5)
     assert not [pid for pid in children if _alive(pid)]       # the workers were stopped
     assert all(r["status"] == "completed" and r["executed"] == "true" for r in rows)
+    for i in range(24):
+        (tokens / f"c{i:02d}").touch()
     cmd[cmd.index("--workers") + 1] = "2"
     done = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr

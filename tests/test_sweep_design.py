@@ -113,6 +113,44 @@ def test_draws_are_reproducible_per_axis_and_prefix_stable():
     assert draws(50, 7, ["b.y=normal(0, 1)"])["a.x"] == a["a.x"]   # another axis changes nothing
 
 
+def test_two_random_axes_draw_independent_streams():
+    """Each axis has its own stream, seeded by the seed and its name: two axes of one
+    distribution do not draw the same values, their draws are uncorrelated, and an axis's
+    values depend on its name (a stream seeded by the seed alone fails all three)."""
+    n = 4000
+    d = parse_cli_design(sample=["a.x=uniform(0, 1)", "a.y=uniform(0, 1)"], samples=n, seed=7)
+    x, y = (np.array(v) for v in d.draws().values())
+    assert not np.any(x == y)
+    # the correlation of independent draws: about normal(0, 1/sqrt(n)); 4 standard errors
+    assert abs(np.corrcoef(x, y)[0, 1]) < 4 / math.sqrt(n)
+    # nor shifted copies of one stream (the first lags)
+    for lag in range(1, 4):
+        assert abs(np.corrcoef(x[lag:], y[:-lag])[0, 1]) < 4 / math.sqrt(n)
+        assert abs(np.corrcoef(y[lag:], x[:-lag])[0, 1]) < 4 / math.sqrt(n)
+    alone = parse_cli_design(sample=["a.z=uniform(0, 1)"], samples=n, seed=7).draws()["a.z"]
+    assert not np.any(np.array(alone) == x) and not np.any(np.array(alone) == y)
+
+
+def test_the_points_carry_the_designs_draws_and_the_grid_varies_its_first_axis_slowest():
+    d = parse_cli_design(grid=["a.m=[1, 2, 3]", "a.k=[p, q]"],
+                         sample=["a.b=uniform(0, 1)", "a.c=normal(5, 1)"], samples=3, seed=2)
+    draws = d.draws()
+    pts = d.points()
+    expected = []
+    for m in (1, 2, 3):                  # first axis slowest, then the second, then the draws
+        for k in ("p", "q"):
+            for i in range(3):
+                expected.append((m, k, i))
+    assert [(p.value("a.m"), p.value("a.k"), p.sample) for p in pts] == expected
+    for p in pts:
+        assert p.value("a.b") == draws["a.b"][p.sample] and p.value("a.c") == draws["a.c"][p.sample]
+    # without random axes: the grid alone, in the same order
+    g = parse_cli_design(grid=["a.m=[1, 2, 3]", "a.k=[p, q]", "a.j=[0.5, 0.25]"]).points()
+    assert [tuple(v for _, v in p.values) for p in g] == [
+        (m, k, j) for m in (1, 2, 3) for k in ("p", "q") for j in (0.5, 0.25)]
+    assert all(p.sample is None for p in g)
+
+
 def test_draws_follow_their_distributions():
     d = parse_cli_design(sample=["a.u=uniform(-1, 3)", "a.n=normal(2, 0.5)",
                                  "a.l=loguniform(1e-3, 1e-1)", "a.c=choice(p, q, r)"],

@@ -32,8 +32,11 @@ def prepare(scenario="probe.toml", file_design=True, **cli):
 
 
 def csv_lines(path: Path) -> tuple[list[str], dict[str, str]]:
+    """The header and the data lines of runs.csv by run id; a run id on two lines fails."""
     lines = path.read_text().splitlines()
-    return lines[0].split(","), {ln.split(",", 1)[0]: ln for ln in lines[1:]}
+    ids = [ln.split(",", 1)[0] for ln in lines[1:]]
+    assert len(ids) == len(set(ids)), f"{path}: a run id on more than one line"
+    return lines[0].split(","), dict(zip(ids, lines[1:]))
 
 
 def sweep(prep, out, **kw):
@@ -162,6 +165,68 @@ def test_a_dask_worker_that_dies_costs_only_its_run(tmp_path):
     prep, trace = _kill_design(tmp_path, "0.5")
     res = sweep(prep, tmp_path / "out", dask="local", workers=2, note=lambda m: None)
     _check_kills(res, trace, 1)
+
+
+def test_resume_after_a_worker_died_gives_one_line_per_run_in_runs_csv(tmp_path):
+    """A run whose worker process died twice is a row with executed = false; --resume runs
+    it again, and its new row replaces the old one in the file itself (not only in the rows
+    read back), as in runs.parquet."""
+    spare = tmp_path / "spare"
+    trace = tmp_path / "trace.txt"
+    prep = prepare(file_design=False, grid=["probe.gain=[0.5, 1]", "probe.exit_code=[0, 7]",
+                                            f"probe.spare_file='{spare}'", f"probe.trace_file='{trace}'"])
+    out = tmp_path / "out"
+    first = sweep(prep, out, workers=2, note=lambda m: None)
+    assert first.not_executed == 2
+    raw = (out / "runs.csv").read_text().splitlines()
+    assert len(raw) == 1 + 4
+    kept = [ln for ln in raw[1:] if ",true," in ln and "died" not in ln]
+    assert len(kept) == 2
+    spare.touch()                    # the crash is gone: the resumed runs complete
+    again = sweep(prep, out, workers=2, resume=True)
+    assert again.skipped == 2 and again.ran == 2 and again.not_executed == 0
+    raw = (out / "runs.csv").read_text().splitlines()
+    ids = [ln.split(",", 1)[0] for ln in raw[1:]]
+    assert len(raw) == 1 + 4 and sorted(ids) == sorted(p.run_id for p in prep.points)
+    assert raw[1:3] == kept          # the executed rows, as they were
+    for r in again.rows:
+        assert (r["status"], r["executed"]) == ("completed", True)
+        assert r["metric:final_y"] == pytest.approx(r["probe.gain"] * STOP, rel=1e-12)
+    fresh = sweep(prep, tmp_path / "fresh", workers=1)
+    assert csv_lines(out / "runs.csv")[1] == csv_lines(tmp_path / "fresh" / "runs.csv")[1]
+    if parquet_available():
+        import pyarrow.parquet as pq
+        table = pq.read_table(out / "runs.parquet").to_pylist()
+        assert sorted(r["run_id"] for r in table) == sorted(ids)
+    # a file with a run id on several lines (an older sweep's) is rewritten with its last one
+    head, *data = raw
+    dup = out / "dup"
+    dup.mkdir()
+    (dup / "runs.csv").write_text("\n".join([head, data[0], *data]) + "\n")
+    res = sweep(prep, dup, workers=1, resume=True)
+    assert res.ran == 0 and (dup / "runs.csv").read_text().splitlines() == [head, *data]
+
+
+def test_the_rows_hold_the_designs_draws_and_the_runs_used_them(tmp_path):
+    """The random axes' values in the rows are the design's draws (draw ``sample`` of each
+    axis), and the probe ran with them: y(1) = offset + gain. The serial engine writes the
+    rows in the design's order, the first grid axis slowest."""
+    prep = prepare(file_design=False, grid=["probe.fail_at=[2, 3]"],
+                   sample=["probe.gain=uniform(0.5, 1.5)", "probe.offset=normal(0, 0.1)"], samples=4, seed=9)
+    draws = prep.design.draws()
+    res = sweep(prep, tmp_path / "r", workers=1)
+    assert [r["run_id"] for r in res.rows] == [p.run_id for p in prep.points]
+    assert [(r["probe.fail_at"], r["sample"]) for r in res.rows] == [(f, i) for f in (2, 3) for i in range(4)]
+    for r in res.rows:
+        assert r["probe.gain"] == draws["probe.gain"][r["sample"]]
+        assert r["probe.offset"] == draws["probe.offset"][r["sample"]]
+        assert r["metric:final_y"] == pytest.approx(r["probe.offset"] + r["probe.gain"] * STOP, rel=1e-12)
+    # the file holds the same values, bit for bit (repr)
+    lines = (tmp_path / "r" / "runs.csv").read_text().splitlines()
+    cols = lines[0].split(",")
+    for ln, r in zip(lines[1:], res.rows):
+        cells = dict(zip(cols, ln.split(",")))
+        assert float(cells["probe.gain"]) == draws["probe.gain"][r["sample"]]
 
 
 def test_variant_axis_and_the_design_over_the_variants_parameters(tmp_path):
