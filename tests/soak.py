@@ -3,9 +3,20 @@
     python -m tests.soak [--runs 100] [--scenario scenarios/bias-xz.toml] [--jobs 2]
                          [--fuzz 10000] [--c-host 0] [--fmucheck 0] [--tools DIR]
                          [--quadfmu CMD] [--json FILE]
+    python -m tests.soak --sweep [--sweep-runs 10000] [--every 500] [--engine processes|dask]
 
-From the repository root (``python tests/soak.py`` works too). Four parts, each left out
-with a count of 0:
+From the repository root (``python tests/soak.py`` works too). ``--sweep`` runs the sweep
+soak alone:
+
+``--sweep``
+    a sweep of ``--sweep-runs`` runs (default 10,000) of tests/sweep_scenarios/step-soak.toml
+    (a 2 s step response; the vehicle's mass drawn uniformly within +-1 %) on 2 workers (a
+    process pool, or a 2-worker Dask LocalCluster with ``--engine dask``), the resident memory
+    (VmRSS) of each worker process read every ``--every`` runs. Passes when every run has a
+    row, each run id once in runs.csv, and no worker grew by ``--max-growth-mib`` (20) or more
+    from its sample at the first ``--every`` runs to its last.
+
+Otherwise four parts, each left out with a count of 0:
 
 ``--runs N``
     runs ``quadfmu run SCENARIO`` N times (default: bias-xz, a scenario with variants that
@@ -173,6 +184,88 @@ def soak_fmucheck(n: int, tools: Path) -> dict:
             "seconds": round(time.perf_counter() - t0, 1)}
 
 
+def _rss_mib(pid: int) -> float | None:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        return None
+    return None
+
+
+def _worker_pids() -> list[int]:
+    """This process's child processes that are sweep workers (multiprocessing's spawned
+    processes: the pool's, a LocalCluster's), not its resource tracker."""
+    me = os.getpid()
+    pids = []
+    for task in Path(f"/proc/{me}/task").iterdir():
+        try:
+            pids += [int(x) for x in (task / "children").read_text().split()]
+        except OSError:
+            continue
+    out = []
+    for pid in sorted(set(pids)):
+        try:
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if "spawn_main" in cmd and "resource_tracker" not in cmd:
+            out.append(pid)
+    return out
+
+
+def soak_sweep(runs: int, every: int, engine: str = "processes", scenario: Path | None = None,
+               resolver=None, axis: str = "plant.m=uniform(0.5445, 0.5555)", out_dir: Path | None = None,
+               max_growth_mib: float = 20.0, worker_init=None) -> dict:
+    """A sweep of ``runs`` runs on 2 workers, each worker's resident memory read every
+    ``every`` runs; the growth of each from its first sample to its last."""
+    from quadfmu.orchestrator import load_scenario
+    from quadfmu.orchestrator.sweep import parse_cli_design, prepare_sweep, run_sweep
+
+    if resolver is None:
+        from quadfmu.fmus import build
+        if build.use_compiled_models() == "compiled":
+            worker_init = build.use_compiled_models
+        resolver = build.ensure_built()
+    scenario = scenario or HERE / "sweep_scenarios" / "step-soak.toml"
+    prep = prepare_sweep(load_scenario(scenario), parse_cli_design(sample=[axis], samples=runs, seed=1), resolver)
+    tmp = Path(tempfile.mkdtemp(prefix="quadfmu-soak-sweep-")) if out_dir is None else Path(out_dir)
+    samples: list[dict] = []
+    count = [0]
+    t0 = time.perf_counter()
+
+    def on_row(row: dict) -> None:
+        count[0] += 1
+        if count[0] % every == 0 or count[0] == runs:
+            rss = {pid: _rss_mib(pid) for pid in _worker_pids()}
+            samples.append({"runs": count[0], "s": round(time.perf_counter() - t0, 1),
+                            "rss_mib": {str(k): round(v, 2) for k, v in rss.items() if v is not None}})
+            print(f"sweep soak: {count[0]}/{runs} runs, {samples[-1]['s']} s, worker RSS [MiB]: "
+                  + ", ".join(f"{v:.1f}" for v in samples[-1]["rss_mib"].values()), flush=True)
+
+    try:
+        res = run_sweep(prep, tmp / "out", workers=2, dask="local" if engine == "dask" else None, plots=False,
+                        progress=False, note=lambda m: print(f"sweep soak: {m}", flush=True),
+                        worker_init=worker_init, on_row=on_row)
+        lines = (tmp / "out" / "runs.csv").read_text().splitlines()[1:]
+        ids = [ln.split(",", 1)[0] for ln in lines]
+        rows_ok = len(ids) == runs and len(set(ids)) == runs and res.not_executed == 0
+        statuses: dict[str, int] = {}
+        for r in res.rows:
+            statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+    finally:
+        if out_dir is None:
+            shutil.rmtree(tmp, ignore_errors=True)
+    first = samples[0]["rss_mib"] if samples else {}
+    last = samples[-1]["rss_mib"] if samples else {}
+    growth = {pid: round(last[pid] - first[pid], 2) for pid in first if pid in last}
+    passed = rows_ok and len(growth) == 2 and all(g < max_growth_mib for g in growth.values())
+    return {"part": "sweep", "engine": engine, "scenario": str(scenario), "runs": runs, "every": every,
+            "rows_ok": rows_ok, "statuses": statuses, "samples": samples, "growth_mib": growth,
+            "max_growth_mib": max_growth_mib, "wall_s": round(res.wall_s, 1), "passed": passed}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m tests.soak", description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=100, help="repeated quadfmu runs (default 100)")
@@ -186,7 +279,26 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2, help="processes in parallel (default 2)")
     ap.add_argument("--quadfmu", default=None, help="the quadfmu command to soak (default: this Python's)")
     ap.add_argument("--json", type=Path, default=None, help="also write the results to this file")
+    ap.add_argument("--sweep", action="store_true", help="run the sweep soak alone (see above)")
+    ap.add_argument("--sweep-runs", type=int, default=10000, help="--sweep: runs (default 10000)")
+    ap.add_argument("--every", type=int, default=500, help="--sweep: runs between memory samples (default 500)")
+    ap.add_argument("--engine", choices=("processes", "dask"), default="processes",
+                    help="--sweep: 2 worker processes or a 2-worker Dask LocalCluster (default processes)")
+    ap.add_argument("--max-growth-mib", type=float, default=20.0,
+                    help="--sweep: the growth of a worker's memory that fails the soak (default 20)")
     args = ap.parse_args(argv)
+    if args.sweep:
+        if args.sweep_runs < 1 or args.every < 1:
+            print("soak: --sweep-runs and --every must be >= 1", file=sys.stderr)
+            return 2
+        r = soak_sweep(args.sweep_runs, args.every, args.engine, max_growth_mib=args.max_growth_mib)
+        print(f"sweep: {r['runs']} runs on 2 workers ({r['engine']}) in {r['wall_s']} s, statuses {r['statuses']}; "
+              f"rows {'complete, each run once' if r['rows_ok'] else 'WRONG'}; worker memory growth after the "
+              f"first {r['every']} runs [MiB]: {r['growth_mib']} (limit {r['max_growth_mib']})")
+        print("soak: PASSED" if r["passed"] else "soak: FAILED")
+        if args.json:
+            args.json.write_text(json.dumps(r, indent=1))
+        return 0 if r["passed"] else 1
     if min(args.runs, args.fuzz, args.c_host, args.fmucheck) < 0:
         print("soak: counts must be >= 0", file=sys.stderr)
         return 2

@@ -323,3 +323,19 @@ def test_workers_import_their_parents_package_after_an_fmu_put_its_models_on_the
     assert all(r["status"] == "completed" for r in pool.rows), [r.get("message") for r in pool.rows]
     assert csv_lines(tmp_path / "pool" / "runs.csv") == csv_lines(tmp_path / "serial" / "runs.csv")
     assert len(serial.rows) == len(pool.rows) > 0
+
+
+def test_a_short_sweep_soak_keeps_every_workers_memory_flat(tmp_path):
+    """The suite's short version of ``python -m tests.soak --sweep`` (10,000 runs of a step
+    response): 300 runs of the probe on 2 worker processes, each worker's resident memory
+    read every 100 runs; each worker reuses its FMU instances (fmi2Reset), so none grows by
+    20 MiB, and every run has one row."""
+    from tests import soak
+    r = soak.soak_sweep(300, 100, "processes", scenario=SCENARIOS / "probe.toml",
+                        resolver=fixture_fmus.fmus(fixture_fmus.SWEEP), axis="probe.gain=uniform(0.5, 1.5)",
+                        out_dir=tmp_path)
+    assert r["rows_ok"] and r["statuses"] == {"completed": 300}
+    assert [s["runs"] for s in r["samples"]] == [100, 200, 300]
+    assert all(len(s["rss_mib"]) == 2 for s in r["samples"])       # both workers, every time
+    assert len(r["growth_mib"]) == 2 and all(g < 20.0 for g in r["growth_mib"].values()), r["samples"]
+    assert r["passed"]

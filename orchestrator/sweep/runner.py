@@ -117,7 +117,8 @@ def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
               dask: str | None = None, resume: bool = False, overwrite: bool = False,
               plots: bool = True, progress: bool = True, stream=None,
               note: Callable[[str], None] | None = None, reuse: bool = True,
-              worker_init: Callable[[], Any] | None = None) -> SweepResult:
+              worker_init: Callable[[], Any] | None = None,
+              on_row: Callable[[dict], Any] | None = None) -> SweepResult:
     """Run the points not yet in DIR/runs.csv and write DIR/runs.csv, runs.parquet
     (with pyarrow), design.json, summary.json, summary.md and the plots.
 
@@ -126,6 +127,8 @@ def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
     as which build of its models the FMUs it loads should import).
     ``reuse=False`` gives every run fresh FMU instances (loaded, instantiated and freed
     per run) instead of resetting a worker's instances: the benchmark's reference.
+    ``on_row(row)`` is called in this process after each row is written (a monitor, such
+    as the soak's sampling of the workers' memory).
 
     Raises KeyboardInterrupt on Ctrl-C, and engines.DaskLost when the Dask scheduler went
     away, after writing runs.parquet from the rows so far (the summary is not written:
@@ -166,6 +169,8 @@ def run_sweep(prep: PreparedSweep, out_dir: Path, workers: int | None = None,
         ran += 1
         if bar:
             bar.update(bool(row["passed"]))
+        if on_row is not None:
+            on_row(row)
 
     engine = (f"dask ({dask})" if dask else "this process" if workers == 1 or len(todo) <= 1
               else f"{min(workers, len(todo))} worker processes")
