@@ -349,9 +349,16 @@ def run_dask(job: SweepJob, points: Iterable[Point], sink: Sink, conn: DaskConne
     plugin = dask_tasks.SweepPlugin(job, _dask_files(job))
     registered = False
 
+    asked = [0.0, 1]
+
     def threads() -> int:
-        info = client.scheduler_info()
-        return max(1, sum(w.get("nthreads", 1) for w in info.get("workers", {}).values()))
+        """The cluster's threads (workers join and leave), asked of the scheduler at most
+        every DASK_POLL_S * 4 seconds."""
+        now = time.monotonic()
+        if now - asked[0] >= DASK_POLL_S * 4:
+            info = client.scheduler_info(n_workers=-1)
+            asked[:] = [now, max(1, sum(w.get("nthreads", 1) for w in info.get("workers", {}).values()))]
+        return asked[1]
 
     def batch_size(limit: int) -> int:
         if not per_run:
@@ -375,7 +382,10 @@ def run_dask(job: SweepJob, points: Iterable[Point], sink: Sink, conn: DaskConne
 
     def lost(batch: list[Point], why: str) -> None:
         """The batch's worker died (or the scheduler gave up on it): a batch of several
-        points is run again one point per task; a point alone is tried again once."""
+        points is run again one point per task; a point alone is tried again once. The
+        cluster's threads are counted again before the next task goes: no task may wait on a
+        worker behind another (a result waiting there would go if that worker died too)."""
+        asked[0] = -1e9
         if len(batch) > 1:
             note(f"a Dask worker died running {len(batch)} runs; running each of them again")
             for p in reversed(batch):
