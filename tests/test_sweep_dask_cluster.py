@@ -79,7 +79,8 @@ class Cluster:
 
     def start(self) -> "Cluster":
         self.scheduler = self._spawn("scheduler", "scheduler", "--host", "127.0.0.1", "--port",
-                                     str(self.port), "--no-dashboard")
+                                     str(self.port), "--no-dashboard",
+                                     "--dashboard-address", "127.0.0.1:0")
         for i in (1, 2):
             self.workers.append(self._spawn(f"worker{i}", "worker", self.address, "--host", "127.0.0.1",
                                             "--nthreads", "1", "--no-nanny", "--no-dashboard",

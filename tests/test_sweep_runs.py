@@ -296,7 +296,8 @@ def test_the_sweep_benchmark_runs_every_engine_on_the_same_rows(tmp_path):
     pytest.importorskip("distributed")
     from quadfmu.orchestrator.sweep.bench import ENGINES, bench_sweep, format_bench
     res = bench_sweep(SCENARIOS / "probe.toml", fixture_fmus.fmus(fixture_fmus.SWEEP),
-                      grid=["probe.gain=0.5:1.5:4"], rounds=1, out_dir=tmp_path, burn_s=0.05)
+                      grid=["probe.gain=0.5:1.5:4"], rounds=1, out_dir=tmp_path, burn_s=0.05,
+                      idle_s=0)
     assert res["same_rows"] is True
     assert set(res["engines"]) == {e[0] for e in ENGINES}
     for label, _, _ in ENGINES:

@@ -23,6 +23,11 @@ fresh ones (loaded, instantiated, freed), so that both see the same load; the sa
 run is the difference of the medians of the two, for the whole run and for the time
 outside the stepping loop (loading, instantiation, initialization, freeing, metrics).
 
+Once per invocation (with dask.distributed) it also measures what a 2-worker LocalCluster
+costs while it runs nothing (:func:`dask_idle_cpu`): the CPU time its processes take in a few
+seconds of idling, with the sweep's quiet settings (engines.DASK_QUIET) and with Dask's
+defaults: the periodic work of every Dask process, which a run that waits for a core pays.
+
 A machine whose cores are busy with other work cannot give 2 workers twice the rate of
 one. So that the ratio can be read, each round also times a pure-Python CPU burn of the
 same length on 1 process and on 2 processes (:func:`cpu_burn_ratio`): the parallelism the
@@ -31,6 +36,7 @@ machine offered in that round, whatever the sweep does.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import resource
 import shutil
 import statistics
@@ -46,7 +52,7 @@ from .engines import spawn_path
 from .point import WorkerContext
 from .runner import prepare_sweep, run_sweep
 
-__all__ = ["bench_sweep", "format_bench", "cpu_burn_ratio", "ENGINES"]
+__all__ = ["bench_sweep", "format_bench", "cpu_burn_ratio", "dask_idle_cpu", "ENGINES"]
 
 #: (label, workers, dask address or None)
 ENGINES = (("serial", 1, None), ("processes_2", 2, None), ("dask_local_2", 2, "local"))
@@ -95,6 +101,52 @@ def cpu_burn_ratio(seconds: float = 1.0) -> dict[str, float]:
     return {"one_s": one, "two_s": two, "ratio": 2.0 * one / two}
 
 
+def _proc_cpu_s(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _spawned_children() -> list[int]:
+    """This process's children started by multiprocessing's spawn (a LocalCluster's workers),
+    not its resource tracker."""
+    me = os.getpid()
+    kids: set[int] = set()
+    for task in Path(f"/proc/{me}/task").iterdir():
+        try:
+            kids.update(int(x) for x in (task / "children").read_text().split())
+        except OSError:
+            continue
+    out = []
+    for pid in sorted(kids):
+        try:
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if b"spawn_main" in cmd and b"resource_tracker" not in cmd:
+            out.append(pid)
+    return out
+
+
+def dask_idle_cpu(seconds: float = 5.0, quiet: bool = True, settle_s: float = 1.0) -> dict[str, Any]:
+    """The CPU a 2-worker LocalCluster takes while it runs nothing, in % of a core: this
+    process (the client, the scheduler and the nannies) and each worker process, over
+    ``seconds`` after ``settle_s`` (Linux: read from /proc)."""
+    from .engines import DaskConnection
+    conn = DaskConnection("local", 2, quiet=quiet)
+    try:
+        time.sleep(settle_s)
+        pids = [os.getpid(), *_spawned_children()]
+        c0 = {p: _proc_cpu_s(p) for p in pids}
+        t0 = time.perf_counter()
+        time.sleep(seconds)
+        dt = time.perf_counter() - t0
+        c1 = {p: _proc_cpu_s(p) for p in pids}
+    finally:
+        conn.close()
+    pct = [100.0 * (c1[p] - c0[p]) / dt for p in pids]
+    return {"quiet": quiet, "seconds": dt, "this_process_pct": pct[0], "workers_pct": pct[1:]}
+
+
 def _reuse_pairs(prep, per_run: dict[str, list[float]], outside: dict[str, list[float]]) -> None:
     """Every point of the design run twice in this process, alternately on kept and on fresh
     FMU instances (which goes first alternates too): the time of each run, and of its part
@@ -120,7 +172,8 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
                 tie: Sequence[str] = (), rounds: int = 4,
                 engines: Sequence[tuple[str, int, str | None]] = ENGINES,
                 out_dir: Path | None = None, progress: Callable[[str], None] | None = None,
-                burn_s: float = 1.0, worker_init: Callable[[], Any] | None = None) -> dict[str, Any]:
+                burn_s: float = 1.0, worker_init: Callable[[], Any] | None = None,
+                idle_s: float = 5.0) -> dict[str, Any]:
     """Run the design ``rounds`` times on each engine and measure it (see the module
     docstring)."""
     sc = load_scenario(scenario)
@@ -181,6 +234,10 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
         out["processes_2_over_serial"] = rate["processes_2"] / rate["serial"]
     if rate.get("processes_2") and rate.get("dask_local_2"):
         out["dask_local_2_over_processes_2"] = rate["dask_local_2"] / rate["processes_2"]
+        out["dask_local_2_without_start_stop_over_processes_2"] = (
+            out["engines"]["dask_local_2"]["runs_per_s_without_start_stop"] / rate["processes_2"])
+        out["dask_local_2_over_processes_2_cpu_per_run"] = (
+            out["engines"]["dask_local_2"]["cpu_s_per_run_median"] / out["engines"]["processes_2"]["cpu_s_per_run_median"])
     if per_run["reuse"]:
         med = {m: statistics.median(v) for m, v in per_run.items()}
         med_out = {m: statistics.median(v) for m, v in outside.items()}
@@ -190,6 +247,9 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
                         "saving_outside_loop_s": med_out["fresh"] - med_out["reuse"],
                         "saving_fraction": 1.0 - med["reuse"] / med["fresh"]}
     out["cpu_burn_ratio_median"] = statistics.median(b["ratio"] for b in out["cpu_burn"])
+    if idle_s > 0 and _have_dask() and any(e[2] is not None for e in engines):
+        out["dask_idle"] = [dask_idle_cpu(idle_s, quiet=q) for q in (True, False)]
+        say("a 2-worker LocalCluster idling, with the sweep's settings and with Dask's defaults")
     return out
 
 
@@ -217,9 +277,16 @@ def format_bench(res: Mapping[str, Any]) -> str:
     if "processes_2_over_serial" in res:
         lines.append(f"  2 processes / serial: {res['processes_2_over_serial']:.2f}x")
     if "dask_local_2_over_processes_2" in res:
-        lines.append(f"  2-worker LocalCluster / 2 processes: {res['dask_local_2_over_processes_2']:.2f}")
+        lines.append(f"  2-worker LocalCluster / 2 processes: {res['dask_local_2_over_processes_2']:.2f} of the runs/s "
+                     f"({res['dask_local_2_without_start_stop_over_processes_2']:.2f} without the cluster's start and "
+                     f"stop); CPU s per run {res['dask_local_2_over_processes_2_cpu_per_run']:.2f}x the pool's")
     per_round = ", ".join(f"{b['ratio']:.2f}" for b in res["cpu_burn"])
     lines.append(f"  CPU burn on this machine meanwhile, 2 processes / 1: {res['cpu_burn_ratio_median']:.2f}x "
                  f"(per round: {per_round})")
+    for idle in res.get("dask_idle", []):
+        workers = ", ".join(f"{w:.1f}" for w in idle["workers_pct"])
+        lines.append(f"  a 2-worker LocalCluster idling {idle['seconds']:.0f} s, "
+                     f"{'the sweep' + chr(39) + 's quiet settings' if idle['quiet'] else 'Dask' + chr(39) + 's defaults'}: "
+                     f"this process {idle['this_process_pct']:.1f} % of a core, each worker {workers} %")
     lines.append(f"  identical rows on every engine: {res['same_rows']}")
     return "\n".join(lines)

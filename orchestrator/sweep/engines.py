@@ -299,17 +299,24 @@ def _quiet_dask_logs() -> None:
 
 
 class DaskConnection:
-    """A client of a Dask scheduler (and the LocalCluster it started, for "local")."""
+    """A client of a Dask scheduler (and the LocalCluster it started, for "local", with the
+    settings of DASK_QUIET unless ``quiet`` is False)."""
 
-    def __init__(self, address: str, workers: int):
+    def __init__(self, address: str, workers: int, quiet: bool = True):
         dask, _ = import_dask()
         from distributed import Client, LocalCluster
         self.address = address
         self.cluster = None
         if address == "local":
-            with dask.config.set({"distributed.scheduler.allowed-failures": 0, **DASK_QUIET}), spawn_path():
+            settings = {"distributed.scheduler.allowed-failures": 0, **(DASK_QUIET if quiet else {})}
+            with dask.config.set(settings), spawn_path():
+                # no dashboard; the scheduler's HTTP server (always started) on a free port of
+                # the loopback address rather than on 8787, which another cluster may hold
                 self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                            dashboard_address=None, silence_logs=logging.CRITICAL)
+                                            host="127.0.0.1", dashboard_address=None,
+                                            scheduler_kwargs={"dashboard": False,
+                                                              "dashboard_address": "127.0.0.1:0"},
+                                            silence_logs=logging.CRITICAL)
             self.client = Client(self.cluster)
         else:
             try:
