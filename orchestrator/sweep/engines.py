@@ -410,7 +410,11 @@ def run_dask(job: SweepJob, points: Iterable[Point], sink: Sink, conn: DaskConne
             sink(job.layout.lost_row(p, _lost_message(tries[p.run_id])))
 
     try:
-        client.register_plugin(plugin, name=plugin.name)
+        try:
+            client.register_plugin(plugin, name=plugin.name)
+        except Exception as e:       # a worker that cannot unpickle it (no quadfmu there)
+            detail = " ".join(str(e).split())[:300] or type(e).__name__
+            raise EngineError(f"the Dask workers could not take the sweep ({type(e).__name__}: {detail})") from None
         registered = True
         limit = threads()
         while pending and len(in_flight) < limit:
