@@ -387,7 +387,7 @@ def run_dask(job: SweepJob, points: Iterable[Point], sink: Sink, conn: DaskConne
                           key=f"quadfmu-sweep-{job.job_id}-{next(serial)}")
         in_flight[f] = batch
 
-    def lost(batch: list[Point], why: str) -> None:
+    def lost(batch: list[Point]) -> None:
         """The batch's worker died (or the scheduler gave up on it): a batch of several
         points is run again one point per task; a point alone is tried again once. The
         cluster's threads are counted again before the next task goes: no task may wait on a
@@ -408,6 +408,10 @@ def run_dask(job: SweepJob, points: Iterable[Point], sink: Sink, conn: DaskConne
         else:
             note(f"a Dask worker died running {p.run_id} again; recorded as not executed")
             sink(job.layout.lost_row(p, _lost_message(tries[p.run_id])))
+
+    def gone() -> DaskLost:
+        left = len(pending) + sum(map(len, in_flight.values()))
+        return DaskLost(f"lost the Dask scheduler at {conn.address} ({left} runs not done)")
 
     try:
         try:
@@ -433,9 +437,7 @@ def run_dask(job: SweepJob, points: Iterable[Point], sink: Sink, conn: DaskConne
                 if client.status != "running":
                     away = away or time.monotonic()
                     if time.monotonic() - away > DASK_LOST_S:
-                        raise DaskLost(f"lost the Dask scheduler at {conn.address} "
-                                       f"({len(pending) + sum(map(len, in_flight.values()))} runs "
-                                       "not done)")
+                        raise gone()
                 else:
                     away = None
                 continue
@@ -449,12 +451,12 @@ def run_dask(job: SweepJob, points: Iterable[Point], sink: Sink, conn: DaskConne
                         # later, the scheduler would otherwise run the task again to keep it
                         f.release()
                 except KilledWorker:
-                    lost(batch, "killed")
+                    lost(batch)
                     continue
                 except Exception as e:
                     if client.status != "running" or "Cancelled" in type(e).__name__:
-                        raise DaskLost(f"lost the Dask scheduler at {conn.address} "
-                                       f"({type(e).__name__})") from None
+                        in_flight[f] = batch          # counted among the runs not done
+                        raise gone() from None
                     for p in batch:
                         sink(job.layout.lost_row(p, f"the task raised {type(e).__name__}: {e}"))
                     continue
