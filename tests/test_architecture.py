@@ -1,4 +1,4 @@
-"""The import rules of the layers (README, "Architecture"), read from the source files.
+"""The import rules of the layers (docs/design.md, "The layers"), read from the source files.
 
 Each package may import the quadfmu packages listed for it and the third-party packages
 listed for it; the standard library is always allowed. Every ``import`` statement counts,

@@ -18,7 +18,7 @@ HERE = Path(__file__).resolve().parent
 def test_repeated_runs_of_a_scenario_with_variants_give_their_true_exit_code():
     r = soak.soak_runs(2, HERE.parent / "scenarios" / "bias-xz.toml", jobs=1, quadfmu=soak._quadfmu_command(None))
     assert r["passed"], r
-    # bias-xz meets every criterion (README): its true exit code is 0
+    # bias-xz meets every criterion (docs/scenarios.md): its true exit code is 0
     assert r["exit_codes"] == {0: 2}, r
 
 
