@@ -1,6 +1,8 @@
 """The ``quadfmu`` command line. Every command is listed here, explicitly; each one's work
 is done by the package named beside it, which this module hands the application's
 context: where the scenarios are, and the FMUs the builder makes (or their slave classes).
+``run``, ``sweep`` and ``build`` call the Python API (:mod:`quadfmu.api`), so that a script
+and the command line are one code path.
 
     quadfmu run SCENARIO [--out DIR] [--algorithm gauss-seidel|jacobi] [--fmu-dir DIR]
                          [--in-process] [--variant NAME ...] [--no-plots]
@@ -15,51 +17,52 @@ one failed or the run failed or diverged; 2 on bad input, reported as one line o
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from pathlib import Path
+from typing import Callable
 
-from quadfmu import __version__, bench
+from quadfmu import __version__, api, bench
 from quadfmu.interop import hostenv, masters, ssp
 from quadfmu.interop.compliance import command as compliance
 from quadfmu.orchestrator import command as engine
-from quadfmu.orchestrator.command import EXIT_OK, Command, model_resolver, resolve_scenario_path
+from quadfmu.orchestrator.command import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, Command, model_resolver
 from quadfmu.orchestrator.sweep import command as sweep
 from quadfmu.report import comparisons, sim_to_real
 
 
-def scenarios_dir():
-    """./scenarios when it exists (a clone of the repository), else the installed ones."""
-    local = Path("scenarios")
-    if local.is_dir():
-        return local
-    from importlib import resources
-    return resources.files("quadfmu.scenarios")
+# The application's context, shared with the Python API (quadfmu.api): where the scenarios
+# are, and the FMUs the builder makes (or their slave classes).
+scenarios_dir, built_fmus, slave_classes = api.scenarios_dir, api.built_fmus, api.slave_classes
 
 
-def _builder():
-    """quadfmu.fmus.build, imported when a command first needs FMUs."""
-    return importlib.import_module("quadfmu.fmus.build")
+def _bad_input_is_one_line(handler: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    """A handler that calls the API: its InputError is the one line on stderr, exit code 2."""
+    def run(args: argparse.Namespace) -> int:
+        try:
+            return handler(args)
+        except api.InputError as e:
+            print(str(e), file=sys.stderr)
+            return EXIT_BAD_INPUT
+    return run
 
 
-def built_fmus():
-    """Model name -> .fmu path of the quadfmu FMUs, built once per content (cached). The
-    FMUs run in this process with this process's models: the compiled ones when present."""
-    b = _builder()
-    fmus = b.ensure_built()
-    b.use_compiled_models()
-    return fmus
+@_bad_input_is_one_line
+def _run(args: argparse.Namespace) -> int:
+    scenario = api.load_scenario(args.scenario)
+    out_dir = args.out if args.out is not None else Path("out") / scenario.name
+    result = api.run(scenario, in_process=args.in_process, out=out_dir, algorithm=args.algorithm,
+                     variants=args.variant, plots=not args.no_plots, fmu_dir=args.fmu_dir)
+    print(result.summary())
+    print(f"results in {out_dir}")
+    if result.bad_input:
+        print(result.bad_input_line, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return EXIT_OK if result.passed else EXIT_FAILED
 
 
-def slave_classes():
-    """Model name -> slave class, for in-process runs (compiled models when present)."""
-    b = _builder()
-    b.use_compiled_models()
-    return b.slave_classes()
-
-
+@_bad_input_is_one_line
 def _build(args: argparse.Namespace) -> int:
-    built = _builder().build_all(args.out, pure=args.pure)
+    built = api.build(args.out, pure=args.pure)
     width = max((len(n) for n in built), default=0)
     for name, path in built.items():
         print(f"{name:<{width}}  {path}")
@@ -77,17 +80,13 @@ def _resolver(args):
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    args.scenario = str(resolve_scenario_path(args.scenario, scenarios_dir()))
-    # every worker process runs the build of the models this process runs: the compiled one
-    # when this process could take it (a fresh worker process takes it only when asked)
-    b = _builder()
-    compiled = b.use_compiled_models() == "compiled"
-    return sweep.run(args, _resolver, worker_init=b.use_compiled_models if compiled else None)
+    def execute():
+        return api._sweep(api.load_scenario(args.scenario), args, echo=print).result
+    return sweep.run(args, None, execute=execute, one_line=(api.InputError,))
 
 
 COMMANDS: dict[str, Command] = {
-    "run": Command("run a scenario and write its results", engine.configure_run,
-                   lambda a: engine.run_command(a, _resolver(a), scenarios_dir())),
+    "run": Command("run a scenario and write its results", engine.configure_run, _run),
     "sweep": Command("run a scenario over a design of parameter values (grid and random axes)",
                      sweep.configure, _sweep),
     "list": Command("list the available scenarios", lambda p: None,

@@ -22,7 +22,7 @@ from .schema import ScenarioError
 
 __all__ = ["Command", "UsageError", "LazyModels", "fmu_dir_models", "find_scenarios",
            "resolve_scenario_path", "add_model_options", "model_resolver", "configure_run",
-           "run_command", "list_command", "dispatch", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT"]
+           "run_command", "bad_input_line", "list_command", "dispatch", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -132,13 +132,21 @@ def run_command(args: argparse.Namespace, resolver: Mapping[str, Any], scenarios
     print(outputs.format_summary(scenario, result))
     print(f"results in {out_dir}")
     if result.bad_input:
-        r = next(r for r in result.runs.values() if r.bad_input)
-        fmu = r.failure.get("fmu")
-        key = f"fmus.{fmu}" if fmu in scenario.fmus else "fmus"
-        where = f" (variant {r.variant!r})" if r.variant else ""
-        print(f"{scenario.file}: {key}: {r.message}{where}", file=sys.stderr)
+        print(bad_input_line(scenario, result), file=sys.stderr)
         return EXIT_BAD_INPUT
     return EXIT_OK if result.passed else EXIT_FAILED
+
+
+def bad_input_line(scenario, result) -> str | None:
+    """The one line ``run`` prints when an FMU refused its parameters (the first such run
+    of a result, naming the scenario file and the FMU), or None when none did."""
+    if not result.bad_input:
+        return None
+    r = next(r for r in result.runs.values() if r.bad_input)
+    fmu = r.failure.get("fmu")
+    key = f"fmus.{fmu}" if fmu in scenario.fmus else "fmus"
+    where = f" (variant {r.variant!r})" if r.variant else ""
+    return f"{scenario.file}: {key}: {r.message}{where}"
 
 
 def list_command(args: argparse.Namespace, scenarios) -> int:

@@ -30,7 +30,7 @@ from .engines import DaskUnavailable, DaskUnreachable, EngineError, import_dask
 from .rows import RowFileError
 from .runner import OutputExists, default_workers, prepare_sweep, run_sweep
 
-__all__ = ["configure", "run", "read_file_design"]
+__all__ = ["configure", "run", "execute", "finish", "bad_input_line", "read_file_design"]
 
 EXIT_OK, EXIT_NOT_EXECUTED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -84,49 +84,87 @@ def _err(message: str) -> int:
     return EXIT_BAD_INPUT
 
 
-def run(args: argparse.Namespace, resolver_factory: Callable[[argparse.Namespace], Any],
-        worker_init: Callable[[], Any] | None = None) -> int:
-    out: Path | None = args.out
-    try:
-        if args.workers is not None and args.workers < 1:
-            raise DesignError("--workers", f"must be >= 1, got {args.workers}")
+def bad_input_line(e: BaseException) -> str | None:
+    """The one line ``run`` prints for the bad input ``e`` (exit code 2), or None when ``e``
+    is not bad input."""
+    if isinstance(e, ScenarioError):
+        return str(e)
+    if isinstance(e, (DesignError, OutputExists, RowFileError, DaskUnreachable, DaskUnavailable)):
+        return f"quadfmu sweep: {e}"
+    if isinstance(e, OSError):
+        where = f"{e.filename}: " if getattr(e, "filename", None) else ""
+        return f"quadfmu sweep: {where}{e.strerror or e}"
+    return None
+
+
+def execute(args: argparse.Namespace, resolver_factory: Callable[[argparse.Namespace], Any],
+            worker_init: Callable[[], Any] | None = None, scenario=None,
+            echo: Callable[[str], None] | None = print, progress: bool = True):
+    """The sweep that ``args`` describes, run: its ``SweepResult``. ``scenario`` is the
+    scenario to sweep (default: read from ``args.scenario``); ``echo`` gets the lines about
+    the design before the runs. Raises on bad input (see :func:`bad_input_line`), EngineError
+    when runs could not be started, KeyboardInterrupt; sets ``args.out`` to the output folder
+    as soon as it is known."""
+    if args.workers is not None and args.workers < 1:
+        raise DesignError("--workers", f"must be >= 1, got {args.workers}")
+    if scenario is None:
         scenario = load_scenario(args.scenario)
-        design = merge_designs(read_file_design(scenario), parse_cli_design(
-            grid=args.grid, sample=args.sample, tie=args.tie, samples=args.samples,
-            seed=args.seed, map_axes=args.map, color=args.color))
-        if args.seed is not None and args.seed < 0:
-            raise DesignError("--seed", f"must be >= 0, got {args.seed}")
-        if not design.axes:
-            raise DesignError(scenario.file, "no design: give --grid or --sample, or a [sweep] "
-                                             "table in the scenario")
-        if args.dask is not None:
-            import_dask()           # the install hint before the FMUs are built
-        resolver = resolver_factory(args)
-        prep = prepare_sweep(scenario, design, resolver, algorithm=args.algorithm)
-        if out is None:
-            out = Path("out") / f"{scenario.name}-sweep"
-        print(f"{scenario.file}: {len(prep.points)} runs")
+    design = merge_designs(read_file_design(scenario), parse_cli_design(
+        grid=args.grid, sample=args.sample, tie=args.tie, samples=args.samples,
+        seed=args.seed, map_axes=args.map, color=args.color))
+    if args.seed is not None and args.seed < 0:
+        raise DesignError("--seed", f"must be >= 0, got {args.seed}")
+    if not design.axes:
+        raise DesignError(scenario.file, "no design: give --grid or --sample, or a [sweep] "
+                                         "table in the scenario")
+    if args.dask is not None:
+        import_dask()           # the install hint before the FMUs are built
+    resolver = resolver_factory(args)
+    prep = prepare_sweep(scenario, design, resolver, algorithm=args.algorithm)
+    if args.out is None:
+        args.out = Path("out") / f"{scenario.name}-sweep"
+    if echo is not None:
+        echo(f"{scenario.file}: {len(prep.points)} runs")
         for line in prep.design.describe():
-            print(f"  {line}")
-        result = run_sweep(prep, out, workers=args.workers, dask=args.dask, resume=args.resume,
-                           overwrite=args.overwrite, plots=not args.no_plots, worker_init=worker_init)
-    except ScenarioError as e:
+            echo(f"  {line}")
+    return run_sweep(prep, args.out, workers=args.workers, dask=args.dask, resume=args.resume,
+                     overwrite=args.overwrite, plots=not args.no_plots, worker_init=worker_init,
+                     progress=progress)
+
+
+def run(args: argparse.Namespace, resolver_factory: Callable[[argparse.Namespace], Any],
+        worker_init: Callable[[], Any] | None = None,
+        execute: Callable[[], Any] | None = None, one_line: tuple = ()) -> int:
+    """The command: the sweep of ``args`` (or what ``execute()`` returns, a
+    ``SweepResult``; exceptions of the types ``one_line`` are bad input whose ``str()`` is
+    the line to print), its report and exit code."""
+    given_out = args.out
+    try:
+        result = execute() if execute is not None else _execute(args, resolver_factory, worker_init)
+    except one_line as e:
         return _err(str(e))
-    except (DesignError, OutputExists, RowFileError, DaskUnreachable) as e:
-        return _err(f"quadfmu sweep: {e}")
-    except DaskUnavailable as e:
-        return _err(f"quadfmu sweep: {e}")
     except EngineError as e:
         print(f"quadfmu sweep: {e}", file=sys.stderr)
         return EXIT_NOT_EXECUTED
     except KeyboardInterrupt:
+        out = args.out if args.out is not None else given_out
         where = f" in {out / 'runs.csv'}" if out is not None else ""
         print(f"quadfmu sweep: interrupted; the rows so far are{where}, --resume continues",
               file=sys.stderr)
         return EXIT_INTERRUPTED
-    except OSError as e:
-        where = f"{e.filename}: " if getattr(e, "filename", None) else ""
-        return _err(f"quadfmu sweep: {where}{e.strerror or e}")
+    except Exception as e:
+        line = bad_input_line(e)
+        if line is None:
+            raise
+        return _err(line)
+    return finish(result)
+
+
+_execute = execute
+
+
+def finish(result) -> int:
+    """Print the outcome of a sweep (its counts and files) and return the exit code."""
     n = len(result.rows)
     rate = f"{100.0 * result.passed / n:.1f}%" if n else "-"
     st = result.summary["status"]

@@ -1,0 +1,621 @@
+"""The Python API of quadfmu: load a scenario, change it, run it, sweep it, build the FMUs.
+
+    import quadfmu
+
+    sc = quadfmu.load_scenario("lemniscate", stop_time=20)
+    sc.set("plant.m", 0.6)
+    result = quadfmu.run(sc, in_process=True)
+    result.passed, result.status, result.metrics["rmse_m"], result.signals["position.e_p_x"]
+
+The command line (``quadfmu run``, ``sweep``, ``build``) calls these same functions, so a
+script and the command line give the same results, bit for bit. Bad input (a scenario that
+does not exist, an unknown parameter, a value of the wrong type, a bad design) raises
+:class:`InputError`, a ``ValueError`` whose message is the one line the command line
+prints for it.
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import importlib
+import inspect
+import numbers
+import tempfile
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+from quadfmu.orchestrator import ScenarioError
+from quadfmu.orchestrator import command as engine
+from quadfmu.orchestrator.command import UsageError, model_resolver, resolve_scenario_path
+from quadfmu.orchestrator.reader import load_scenario as _read_scenario
+from quadfmu.orchestrator.reader import parse_scenario as _parse_scenario
+
+__all__ = ["InputError", "Scenario", "Result", "SweepRows", "load_scenario", "run", "sweep", "build",
+           "scenarios", "scenarios_dir", "built_fmus", "slave_classes"]
+
+_SCENARIO_KEYS = ("stop_time", "step_size", "algorithm")
+
+
+class InputError(ValueError):
+    """Bad input: a scenario that does not exist or does not parse, an unknown FMU or
+    parameter, a value of the wrong type, a bad sweep design or option. ``str()`` is the one
+    line that the command line prints for the same input (before it exits with code 2)."""
+
+
+# --------------------------------------------------------------------------- the application
+
+
+def scenarios_dir():
+    """The folder of the shipped scenarios: ``./scenarios`` when it exists (a clone of the
+    repository), else the installed ones."""
+    local = Path("scenarios")
+    if local.is_dir():
+        return local
+    from importlib import resources
+    return resources.files("quadfmu.scenarios")
+
+
+def scenarios() -> list[str]:
+    """The names of the shipped scenarios (what ``quadfmu list`` lists), sorted."""
+    return [p.name[:-5] for p in engine.find_scenarios(scenarios_dir())]
+
+
+def _builder():
+    """quadfmu.fmus.build, imported when something first needs the FMUs or the slaves."""
+    return importlib.import_module("quadfmu.fmus.build")
+
+
+def built_fmus() -> dict[str, Path]:
+    """Model name -> .fmu path of the quadfmu FMUs, built once per content (cached under
+    ``QUADFMU_CACHE`` or ``~/.cache/quadfmu/fmus``). The FMUs run in this process with this
+    process's models: the compiled ones when present."""
+    b = _builder()
+    fmus = b.ensure_built()
+    b.use_compiled_models()
+    return fmus
+
+
+def slave_classes() -> dict[str, type]:
+    """Model name -> pythonfmu slave class, for in-process runs (the compiled models when
+    present)."""
+    b = _builder()
+    b.use_compiled_models()
+    return b.slave_classes()
+
+
+def _resolver(in_process: bool, fmu_dir) -> Mapping[str, Any]:
+    ns = argparse.Namespace(in_process=in_process, fmu_dir=None if fmu_dir is None else Path(fmu_dir))
+    return model_resolver(ns, built_fmus, slave_classes)
+
+
+def _one_line(e: BaseException) -> InputError:
+    """The InputError of an engine's bad-input exception, with the command line's line."""
+    if isinstance(e, UsageError):
+        return InputError(f"quadfmu: {e}")
+    return InputError(str(e))
+
+
+# --------------------------------------------------------------------------- scenarios
+
+
+class Scenario:
+    """A scenario read from its file, which a script may change before running it: FMU
+    parameters (:meth:`set`), the stop time, the step size, the algorithm and which variants
+    run. The file is not touched; the changes are applied as if the file said them, and are
+    checked as the file's own values are: every change raises :class:`InputError` with the
+    line the command line would print for that value in the file."""
+
+    def __init__(self, spec):
+        self._spec = spec
+        self._variants: list[str] | None = None
+
+    # the engine's view -------------------------------------------------------------
+
+    @property
+    def spec(self):
+        """The engine's scenario (``quadfmu.orchestrator.Scenario``) with the changes applied."""
+        return self._spec
+
+    @property
+    def name(self) -> str:
+        """The scenario's name (``[scenario] name``, else the file's stem)."""
+        return self._spec.name
+
+    @property
+    def file(self) -> str:
+        """The file name used in messages."""
+        return self._spec.file
+
+    @property
+    def path(self) -> Path | None:
+        """The scenario file."""
+        return self._spec.path
+
+    @property
+    def description(self) -> str:
+        """The scenario's one-line description."""
+        return self._spec.description
+
+    # [scenario] ---------------------------------------------------------------------
+
+    @property
+    def stop_time(self) -> float:
+        """The stop time [s]; settable (a whole number of steps after the start time)."""
+        return self._spec.stop_time
+
+    @stop_time.setter
+    def stop_time(self, value: float) -> None:
+        self._change(lambda d: d.setdefault("scenario", {}).__setitem__("stop_time", value))
+
+    @property
+    def step_size(self) -> float:
+        """The communication step size [s]; settable."""
+        return self._spec.step_size
+
+    @step_size.setter
+    def step_size(self, value: float) -> None:
+        self._change(lambda d: d.setdefault("scenario", {}).__setitem__("step_size", value))
+
+    @property
+    def algorithm(self) -> str:
+        """The co-simulation algorithm, ``"gauss-seidel"`` or ``"jacobi"``; settable."""
+        return self._spec.algorithm
+
+    @algorithm.setter
+    def algorithm(self, value: str) -> None:
+        self._change(lambda d: d.setdefault("scenario", {}).__setitem__("algorithm", value))
+
+    # variants -----------------------------------------------------------------------
+
+    @property
+    def variants(self) -> list[str]:
+        """The names of the scenario's variants (empty for a single system)."""
+        return list(self._spec.variants)
+
+    @property
+    def selected(self) -> list[str] | None:
+        """The variants a run runs (None: all of them); settable to a list of names."""
+        return None if self._variants is None else list(self._variants)
+
+    @selected.setter
+    def selected(self, names: Iterable[str] | None) -> None:
+        if names is None:
+            self._variants = None
+            return
+        names = [names] if isinstance(names, str) else list(names)
+        for v in names:
+            if v not in self._spec.variants:
+                raise InputError(str(ScenarioError(self.file, "variants", f"unknown variant {v!r}")))
+        self._variants = names
+
+    # parameters ---------------------------------------------------------------------
+
+    @property
+    def fmus(self) -> dict[str, str]:
+        """FMU key -> model name (or .fmu path) of the base system."""
+        return {k: s.fmu for k, s in self._spec.fmus.items()}
+
+    def parameters(self, variant: str | None = None) -> dict[str, Any]:
+        """``"fmu.parameter"`` -> value of every start value the scenario sets (of the base
+        system, or of ``variant`` with its changes); the FMUs' defaults are not listed."""
+        if variant is not None and variant not in self._spec.variants:
+            raise InputError(str(ScenarioError(self.file, "variants", f"unknown variant {variant!r}")))
+        return {f"{k}.{p}": v for k, s in self._spec.fmus_for_variant(variant).items()
+                for p, v in s.parameters.items()}
+
+    def get(self, name: str, variant: str | None = None) -> Any:
+        """The start value the scenario sets for ``"fmu.parameter"`` (a ``KeyError`` when it
+        sets none: the FMU's own default applies)."""
+        return self.parameters(variant)[name]
+
+    def set(self, name: str, value: Any) -> "Scenario":
+        """Give the FMU parameter (or input) ``name``, ``"fmu.variable"`` such as
+        ``"plant.m"``, the start value ``value``, in the base system and in every variant that
+        sets it too. A parameter that names a file takes a path (relative paths from the
+        current folder). Checked at once against the FMUs' model descriptions: an unknown FMU
+        or variable, or a value of the wrong type, raises :class:`InputError`. Returns the
+        scenario, so calls chain."""
+        return self.update({name: value})
+
+    def update(self, values: Mapping[str, Any]) -> "Scenario":
+        """:meth:`set` for several parameters at once (``"fmu.variable"`` -> value), and the
+        scenario keys ``stop_time``, ``step_size``, ``algorithm``; checked together."""
+        def apply(data: dict) -> None:
+            for name, value in values.items():
+                if name in _SCENARIO_KEYS:
+                    data.setdefault("scenario", {})[name] = value
+                else:
+                    self._put(data, name, value)
+        self._change(apply, check=any(n not in _SCENARIO_KEYS for n in values))
+        return self
+
+    def copy(self) -> "Scenario":
+        """An independent copy (changes to one do not reach the other)."""
+        other = Scenario(copy.deepcopy(self._spec))
+        other._variants = self.selected
+        return other
+
+    def _put(self, data: dict, name: str, value: Any) -> None:
+        fmu, dot, var = str(name).partition(".")
+        if not dot or not fmu or not var:
+            raise InputError(f"{self.file}: {name}: expected FMU.VARIABLE, such as 'plant.m'")
+        if fmu not in self._spec.fmus:
+            from quadfmu.orchestrator.reader import _suggest
+            raise InputError(str(ScenarioError(self.file, f"fmus.{fmu}",
+                                               f"unknown FMU {fmu!r} ({_suggest(fmu, self._spec.fmus)})")))
+        if isinstance(value, Path) or var in self._spec.fmus[fmu].files:
+            if isinstance(value, (str, Path)) and str(value).strip():
+                value = str(Path(value).expanduser().resolve())
+        base = self._spec.fmus[fmu]
+        table = data["fmus"][fmu]
+        table.setdefault("files" if var in base.files else "parameters", {})[var] = value
+        for vname, vspec in self._spec.variants.items():
+            entry = vspec.fmus.get(fmu, {})
+            if var in entry.get("parameters", {}):
+                vtable = data["variants"][vname]["fmus"][fmu]
+                vtable.setdefault("files" if var in entry.get("files", ()) else "parameters", {})[var] = value
+
+    def _change(self, apply: Callable[[dict], None], check: bool = True) -> None:
+        data = copy.deepcopy(self._spec.source)
+        apply(data)
+        try:
+            spec = _parse_scenario(data, file=self._spec.file, base_dir=_base_dir(self._spec),
+                                   path=self._spec.path)
+            if check:
+                _check_variables(spec)
+        except ScenarioError as e:
+            raise InputError(str(e)) from None
+        self._spec = spec
+
+    def __repr__(self) -> str:
+        return f"<quadfmu.Scenario {self.name!r} from {self.file}>"
+
+
+def _base_dir(spec) -> Path:
+    for s in spec.fmus.values():
+        return s.base_dir
+    return Path(spec.path).resolve().parent if spec.path else Path.cwd()
+
+
+def _check_variables(spec) -> None:
+    """Every variable reference of every variant against the model descriptions, the checks
+    of a run without running: of the quadfmu slave classes for model names, of the file for
+    .fmu paths. A variant with a model that is neither (one that a run takes from an FMU
+    folder, ``fmu_dir``) is left to the run to check."""
+    from quadfmu.orchestrator.master import resolve_fmus
+    from quadfmu.orchestrator.resolve import resolve_system
+
+    classes = engine.LazyModels(slave_classes)
+    for variant in list(spec.variants) or [None]:
+        fmus = spec.fmus_for_variant(variant)
+        named = {k: s for k, s in fmus.items() if not s.is_path}
+        files = {k: s for k, s in fmus.items() if s.is_path}
+        if any(s.fmu not in classes for s in named.values()) or \
+                any(not s.path.is_file() for s in files.values()):
+            continue
+        refs = {}
+        if named:
+            refs.update(resolve_fmus(spec, named, classes, in_process=True))
+        if files:
+            refs.update(resolve_fmus(spec, files, None, in_process=False))
+        resolve_system(spec, {k: info for k, (_, info) in refs.items()}, variant, fmus)
+
+
+def load_scenario(name_or_path, **overrides) -> Scenario:
+    """The scenario of a file, or of a shipped scenario's name (``"lemniscate"``; see
+    :func:`scenarios`), with ``overrides`` applied: ``stop_time``, ``step_size``,
+    ``algorithm``, ``variants`` (the variants to run) and FMU parameters by name
+    (``**{"plant.m": 0.6}``, or ``plant__m=0.6``). Raises :class:`InputError` for a
+    scenario that does not exist or does not parse and for a bad override."""
+    path = resolve_scenario_path(str(name_or_path), scenarios_dir())
+    try:
+        sc = Scenario(_read_scenario(path))
+    except ScenarioError as e:
+        raise InputError(str(e)) from None
+    variants = overrides.pop("variants", None)
+    if overrides:
+        sc.update({k if k in _SCENARIO_KEYS else k.replace("__", "."): v for k, v in overrides.items()})
+    if variants is not None:
+        sc.selected = variants
+    return sc
+
+
+def _scenario(scenario) -> Scenario:
+    return scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+
+
+# --------------------------------------------------------------------------- runs
+
+
+class Result:
+    """What a run gives: the verdict, the metrics and the recorded signals (what
+    ``quadfmu run`` writes to metrics.json and timeseries.csv). A scenario with variants
+    gives one :class:`Result` per variant in :attr:`variants`; its own :attr:`time` and
+    :attr:`signals` are those of its variants, not its own."""
+
+    def __init__(self, scenario: Scenario, outcome, out: Path | None, variant: str | None = None):
+        self._scenario = scenario
+        self._outcome = outcome
+        self.out = out
+        """The folder the results were written to (None: nothing written)."""
+        self.variant = variant
+        """The variant this result is of (None: the whole run)."""
+
+    @property
+    def raw(self):
+        """The engine's result (``RunResult``, or ``VariantsResult`` with variants)."""
+        return self._outcome
+
+    @property
+    def variants(self) -> dict[str, "Result"]:
+        """Variant name -> its result (empty for a scenario without variants)."""
+        runs = getattr(self._outcome, "variants", None)
+        if not isinstance(runs, dict):
+            return {}
+        out = None if self.out is None else self.out
+        return {n: Result(self._scenario, r, None if out is None else out / n, n) for n, r in runs.items()}
+
+    @property
+    def passed(self) -> bool:
+        """True when the run completed and every criterion (and comparison) passed."""
+        return bool(self._outcome.passed)
+
+    @property
+    def status(self) -> str:
+        """``"completed"``, ``"failed"`` (an FMU refused a call) or ``"diverged"`` (the
+        abort guard stopped the run)."""
+        return str(self._outcome.status)
+
+    @property
+    def message(self) -> str:
+        """Why the run did not complete ('' when it did)."""
+        return self._outcome.message
+
+    @property
+    def bad_input(self) -> bool:
+        """True when an FMU refused its parameters (at instantiation or initialization)."""
+        return bool(self._outcome.bad_input)
+
+    @property
+    def bad_input_line(self) -> str | None:
+        """The one line ``quadfmu run`` prints on stderr for :attr:`bad_input` (else None)."""
+        return engine.bad_input_line(self._scenario.spec, self._outcome)
+
+    @property
+    def criteria(self) -> list[dict[str, Any]]:
+        """Each criterion: name, metric, value, op, limit, passed (and the variant, with
+        variants), as in metrics.json."""
+        if self.variants:
+            return [dict(c, variant=n) for n, r in self.variants.items() for c in r.criteria]
+        return [c.as_dict() for c in self._outcome.criteria]
+
+    @property
+    def comparisons(self) -> list[dict[str, Any]]:
+        """The comparisons between variants, as in metrics.json (empty without variants)."""
+        return [c.as_dict() for c in getattr(self._outcome, "comparisons", [])]
+
+    @property
+    def metrics(self) -> dict[str, Any]:
+        """Metric name -> value (a float, or a list for per-axis metrics); with variants,
+        variant name -> that dict."""
+        if self.variants:
+            return {n: r.metrics for n, r in self.variants.items()}
+        return {name: m.value for name, m in self._outcome.metrics.items()}
+
+    def _single(self):
+        if self.variants:
+            raise InputError(f"{self._scenario.file}: the scenario has variants "
+                             f"({', '.join(self.variants)}): use result.variants[NAME]")
+        return self._outcome
+
+    @property
+    def time(self):
+        """The communication points [s], a numpy array (timeseries.csv's ``time``)."""
+        return self._single().time
+
+    @property
+    def signals(self) -> dict[str, Any]:
+        """Column name of timeseries.csv (``"fmu.variable"``) -> numpy array over :attr:`time`."""
+        return self._single().signals
+
+    def to_pandas(self):
+        """The signals as a pandas DataFrame indexed by time (needs pandas)."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("Result.to_pandas needs pandas: pip install pandas") from None
+        run = self._single()
+        frame = pd.DataFrame(run.values, columns=list(run.names), index=run.time)
+        frame.index.name = "time"
+        return frame
+
+    @property
+    def plots(self) -> list[str]:
+        """The names of the scenario's plots (their files' stems), for :meth:`plot`."""
+        return [Path(p.file).stem for p in self._scenario.spec.plots]
+
+    def plot(self, name: str, path=None) -> Path:
+        """Draw the scenario's plot ``name`` (a name of :attr:`plots`, or its file name) as
+        a PNG at ``path`` (default: the run's folder, else a temporary folder); returns it."""
+        from quadfmu.orchestrator import outputs
+
+        specs = {Path(p.file).stem: p for p in self._scenario.spec.plots}
+        specs.update({p.file: p for p in self._scenario.spec.plots})
+        if name not in specs:
+            raise InputError(f"{self._scenario.file}: plots: no plot {name!r} (the scenario's plots: "
+                             f"{', '.join(self.plots) or 'none'})")
+        spec = specs[name]
+        if path is None:
+            folder = self.out if self.out is not None else Path(tempfile.mkdtemp(prefix="quadfmu-plot-"))
+            path = folder / spec.file
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        runs = getattr(self._outcome, "variants", None)
+        if isinstance(runs, dict):
+            labels = {n: self._scenario.spec.variants[n].label for n in runs}
+            outputs.plot_variants(spec, runs, labels, path)
+        else:
+            outputs.plot_single(spec, self._outcome, path)
+        return path
+
+    def summary(self) -> str:
+        """The summary table ``quadfmu run`` prints."""
+        from quadfmu.orchestrator import outputs
+        return outputs.format_summary(self._scenario.spec, self._outcome)
+
+    def __repr__(self) -> str:
+        return f"<quadfmu.Result {self._scenario.name!r}: {self.status}, passed={self.passed}>"
+
+
+def run(scenario, in_process: bool = False, out=None, *, algorithm: str | None = None,
+        variants: Sequence[str] | None = None, plots: bool = True, fmu_dir=None) -> Result:
+    """Run a scenario (a :class:`Scenario`, a file or a shipped scenario's name) and
+    evaluate its metrics and criteria: through the quadfmu FMUs (built once and cached), or
+    with ``in_process=True`` through their slave classes called directly (faster, the same
+    numbers), or through the FMUs of the folder ``fmu_dir``. With ``out`` the results go
+    there as ``quadfmu run --out`` writes them (timeseries.csv, metrics.json, the plots
+    unless ``plots=False``). ``algorithm`` overrides the scenario's; ``variants`` runs only
+    those (default: the scenario's :attr:`Scenario.selected`, else all). Raises
+    :class:`InputError` on bad input found before the run; an FMU refusing its parameters
+    is a result with :attr:`Result.bad_input`."""
+    from quadfmu.orchestrator.master import run_scenario
+
+    sc = _scenario(scenario)
+    out = None if out is None else Path(out)
+    try:
+        resolver = _resolver(in_process, fmu_dir)
+        outcome = run_scenario(sc.spec, resolver=resolver, out_dir=out, algorithm=algorithm,
+                               in_process=in_process,
+                               variants=variants if variants is not None else sc.selected,
+                               plots=plots)
+    except (ScenarioError, UsageError) as e:
+        raise _one_line(e) from None
+    return Result(sc, outcome, out)
+
+
+# --------------------------------------------------------------------------- sweeps
+
+
+class SweepRows(list):
+    """The rows of a sweep, one dict per run (the columns of runs.csv: the design's values,
+    ``status``, ``passed``, ``metric:NAME``, ``criterion:NAME``, ...), with the sweep's
+    :attr:`out` folder, :attr:`summary` and the engine's :attr:`result`."""
+
+    def __init__(self, result):
+        super().__init__(result.rows)
+        self.result = result
+        """The engine's ``SweepResult``."""
+        self.out = result.out_dir
+        """The folder of runs.csv and summary.md."""
+        self.summary = result.summary
+        """The summary (pass rate, worst runs, percentiles) as a dict."""
+
+    @property
+    def passed(self) -> int:
+        """How many runs passed every criterion."""
+        return self.result.passed
+
+
+def _items(kind: str, spec) -> list[str]:
+    """Design axes as the command line's NAME=SPEC items, from a dict (name -> text, list
+    of values or one value) or a list of such items."""
+    if spec is None:
+        return []
+    if isinstance(spec, str):
+        return [spec]
+    if not isinstance(spec, Mapping):
+        return [str(s) for s in spec]
+
+    def show(v: Any) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, numbers.Integral):
+            return str(int(v))
+        if isinstance(v, numbers.Real):
+            return repr(float(v))
+        text = str(v)
+        return f'"{text}"' if '"' not in text else f"'{text}'"
+    out = []
+    for name, value in spec.items():
+        if isinstance(value, str):
+            out.append(f"{name}={value}")
+        elif kind == "grid" and (isinstance(value, (list, tuple)) or hasattr(value, "tolist")):
+            values = list(value)
+            out.append(f"{name}=[{', '.join(show(v) for v in values)}]")
+        else:
+            out.append(f"{name}={show(value)}")
+    return out
+
+
+def _sweep_args(sc: Scenario, **options) -> argparse.Namespace:
+    """The options of ``quadfmu sweep`` (their defaults from its parser) with ``options``."""
+    from quadfmu.orchestrator.sweep import command as sweep_command
+    p = argparse.ArgumentParser(add_help=False)
+    sweep_command.configure(p)
+    args = p.parse_args([str(sc.path or sc.file)])
+    for k, v in options.items():
+        setattr(args, k, v)
+    return args
+
+
+def sweep(scenario, grid=None, sample=None, *, samples: int | None = None, seed: int | None = None,
+          tie=None, workers: int | None = None, dask: str | None = None, out=None,
+          resume: bool = False, overwrite: bool = False, plots: bool = True,
+          algorithm: str | None = None, fmu_dir=None, map=None, color: str | None = None,
+          progress: bool = False, echo: Callable[[str], None] | None = None) -> SweepRows:
+    """Run a scenario over a design of parameter values, as ``quadfmu sweep`` does, and
+    return its rows. ``grid`` maps a name (``"fmu.parameter"`` or ``"variant"``) to a list of
+    values or a range text (``"0.5:0.6:5"``, ``"log:1e-3:1e-1:5"``); ``sample`` maps a name to
+    a distribution (``"uniform(-1, 1)"``, ``"normal(0, 0.1)"``), drawn ``samples`` times with
+    ``seed``; ``tie`` maps a parameter to the axis whose value it takes. The scenario's
+    ``[sweep]`` table is the design's start, as on the command line. The runs go to
+    ``workers`` processes (default: one per core; 1: this process; a script with more must
+    call this under ``if __name__ == "__main__":``) or to a Dask cluster (``dask="local"`` or
+    a scheduler's address). Rows go to ``out`` (default ``out/<scenario>-sweep``) as each run
+    ends; ``resume`` keeps the rows there, ``overwrite`` starts again. Raises
+    :class:`InputError` on bad input, before any run."""
+    from quadfmu.orchestrator.sweep import command as sweep_command
+
+    sc = _scenario(scenario)
+    args = _sweep_args(sc, grid=_items("grid", grid), sample=_items("sample", sample), samples=samples,
+                       seed=seed, tie=_items("tie", tie), workers=workers, dask=dask,
+                       out=None if out is None else Path(out), resume=resume, overwrite=overwrite,
+                       no_plots=not plots, algorithm=algorithm,
+                       fmu_dir=None if fmu_dir is None else Path(fmu_dir),
+                       map=map if map is None or isinstance(map, str) else ",".join(map), color=color)
+    return _sweep(sc, args, progress=progress, echo=echo)
+
+
+def _sweep(sc: Scenario, args: argparse.Namespace, progress: bool = True,
+           echo: Callable[[str], None] | None = None) -> SweepRows:
+    """The sweep of ``args`` (``quadfmu sweep``'s options) over the scenario ``sc``."""
+    from quadfmu.orchestrator.sweep import command as sweep_command
+
+    b = _builder()
+    compiled = b.use_compiled_models() == "compiled"
+    try:
+        result = sweep_command.execute(
+            args, lambda a: _resolver(False, a.fmu_dir), scenario=sc.spec, echo=echo,
+            progress=progress, worker_init=b.use_compiled_models if compiled else None)
+    except Exception as e:
+        line = sweep_command.bad_input_line(e)
+        if line is None:
+            raise
+        raise InputError(line) from None
+    return SweepRows(result)
+
+
+# --------------------------------------------------------------------------- builds
+
+
+def build(out, standalone: bool = False, pure: bool = False) -> dict[str, Path]:
+    """Build every quadfmu FMU into the folder ``out`` (model name -> .fmu path), as
+    ``quadfmu build --out`` does: with the compiled models when a C compiler is there, or
+    only the Python source with ``pure=True``. ``standalone=True`` asks the builder for FMUs
+    that carry their own Python; a builder without that option raises ``ValueError``."""
+    b = _builder()
+    if standalone:
+        if "standalone" not in inspect.signature(b.build_all).parameters:
+            raise ValueError("standalone builds are not available in this version")
+        return b.build_all(out, pure=pure, standalone=True)
+    return b.build_all(out, pure=pure)
