@@ -331,15 +331,15 @@ class Result:
     """What a run gives: the verdict, the metrics and the recorded signals (what
     ``quadfmu run`` writes to metrics.json and timeseries.csv). A scenario with variants
     gives one :class:`Result` per variant in :attr:`variants`; its own :attr:`time` and
-    :attr:`signals` are those of its variants, not its own."""
+    :attr:`signals` are those of its variants, not its own. ``out`` is the folder the
+    results were written to (None: nothing written), ``variant`` the variant a result is of
+    (None: the whole run)."""
 
     def __init__(self, scenario: Scenario, outcome, out: Path | None, variant: str | None = None):
         self._scenario = scenario
         self._outcome = outcome
         self.out = out
-        """The folder the results were written to (None: nothing written)."""
         self.variant = variant
-        """The variant this result is of (None: the whole run)."""
 
     @property
     def raw(self):
@@ -498,17 +498,15 @@ def run(scenario, in_process: bool = False, out=None, *, algorithm: str | None =
 
 class SweepRows(list):
     """The rows of a sweep, one dict per run (the columns of runs.csv: the design's values,
-    ``status``, ``passed``, ``metric:NAME``, ``criterion:NAME``, ...), with the sweep's
-    :attr:`out` folder, :attr:`summary` and the engine's :attr:`result`."""
+    ``status``, ``passed``, ``metric:NAME``, ``criterion:NAME``, ...). ``out`` is the
+    folder of runs.csv and summary.md, ``summary`` the summary (pass rate, worst runs,
+    percentiles) as a dict, ``result`` the engine's ``SweepResult``."""
 
     def __init__(self, result):
         super().__init__(result.rows)
         self.result = result
-        """The engine's ``SweepResult``."""
         self.out = result.out_dir
-        """The folder of runs.csv and summary.md."""
         self.summary = result.summary
-        """The summary (pass rate, worst runs, percentiles) as a dict."""
 
     @property
     def passed(self) -> int:
