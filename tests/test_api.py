@@ -71,6 +71,12 @@ def test_a_run_of_the_api_is_the_run_of_the_command_line_bit_for_bit(tmp_path, c
     assert np.array_equal(result.time, table[:, 0])
     for i, name in enumerate(header[1:], start=1):
         assert np.array_equal(result.signals[name], table[:, i]), name
+    # the scenario's plots, by name
+    assert "position_error" in result.plots
+    png = result.plot("position_error", tmp_path / "e.png")
+    assert png == tmp_path / "e.png" and png.read_bytes()[:4] == b"\x89PNG"
+    with pytest.raises(quadfmu.InputError, match="no plot 'nope' .*position_error"):
+        result.plot("nope")
 
 
 def test_set_is_the_scenario_file_saying_it(tmp_path, capsys):
