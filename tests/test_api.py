@@ -110,6 +110,11 @@ def test_overrides_of_load_scenario_and_the_variants_a_run_runs():
     for v in [None, *sc.variants]:
         assert sc.parameters(v)["plant.b_x"] == 0.5 and sc.parameters(v)["reference.t_step"] == 0.5
     assert quadfmu.load_scenario("bias-xz").parameters("ours_filtered_step")["reference.t_step"] == 0.01
+    # a parameter that names a file takes a path from the current folder, made absolute
+    table = quadfmu.load_scenario("table")
+    table.set("reference.table_file", Path(SCENARIOS.name) / "table-figure8.csv")
+    assert table.get("reference.table_file") == str((Path.cwd() / SCENARIOS.name / "table-figure8.csv").resolve())
+    assert "table_file" in table.spec.fmus["reference"].files
     short = quadfmu.load_scenario("yaw-step", stop_time=25.0)
     assert short.stop_time == 25.0 and short.spec.n_steps == 2500
 

@@ -1,4 +1,4 @@
-"""Every relative link of README.md and docs/*.md resolves: the file (or folder) exists, and an
+"""Every relative link of README.md, docs/*.md and orchestrator/README.md resolves: the file (or folder) exists, and an
 ``#anchor`` names a heading of the target page (or an explicit ``id``/``name`` anchor), with
 GitHub's slug rules: the heading's text as rendered (code spans and links reduced to their
 text), lowercased, every character that is not a letter, digit, space, hyphen or underscore
@@ -96,7 +96,7 @@ def broken_links(page: Path) -> list[str]:
 
 
 def _pages() -> list[Path]:
-    return [ROOT / "README.md"] + sorted((ROOT / "docs").glob("*.md"))
+    return [ROOT / "README.md", ROOT / "orchestrator" / "README.md"] + sorted((ROOT / "docs").glob("*.md"))
 
 
 def test_every_relative_link_and_anchor_of_the_readme_and_the_docs_resolves():
