@@ -4,7 +4,7 @@ from pythonfmu.enums import Fmi2Status
 from quadfmu import paper
 from quadfmu.fmus.ports import Port, inertia, quaternion, real, scalar, vector
 from quadfmu.fmus.slave import QuadfmuSlave
-from quadfmu.plant.dynamics import QuadrotorPlant
+from quadfmu.plant.dynamics import BIAS_FRAMES, QuadrotorPlant
 
 
 class QuadPlant(QuadfmuSlave):
@@ -29,11 +29,15 @@ class QuadPlant(QuadfmuSlave):
                           "[N m], body frame"),
         vector("drag", "linear aerodynamic drag per unit mass on the body velocity, >= 0; 0: none (the "
                        "paper's model) [1/s], body frame"),
+        scalar("bias_frame", "String", "inertial", "frame of the bias input b: "
+               + ", ".join(f"'{k}'" for k in BIAS_FRAMES) + " (constant in the body-frame dynamics (2), "
+               "Remark 2) [-]"),
     )
     INPUTS = (
         real("T", 0.0, "total thrust command along body -z, clipped to [0, T_max] [N]"),
         vector("tau", "torque command, clipped to [-tau_max, tau_max] per axis [N m], body frame"),
-        vector("b", "constant acceleration bias, inertial NED frame [m/s2]"),
+        vector("b", "constant acceleration bias [m/s2], inertial NED frame (bias_frame = 'inertial') "
+                    "or body frame (bias_frame = 'body')"),
     )
     OUTPUTS = (
         vector("p", "position, inertial NED frame (z down) [m]"),

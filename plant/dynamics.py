@@ -9,8 +9,9 @@ State
     ``q`` unit quaternion (scalar last), ``w`` body angular rate (rad/s).
 
 Inputs (held constant over a step: zero-order hold)
-    ``T`` total thrust (N), ``tau`` body torques (N m), ``b`` constant inertial
-    acceleration bias (m/s^2).
+    ``T`` total thrust (N), ``tau`` body torques (N m), ``b`` constant
+    acceleration bias (m/s^2), in the inertial frame (``bias_frame = "inertial"``,
+    the default) or in the body frame (``bias_frame = "body"``).
 
 Actuator limits. The rotors cannot pull, so a negative thrust command is applied
 as 0. Optionally (``T_max > 0``, ``tau_max[i] > 0``; 0 means no limit, the
@@ -25,6 +26,7 @@ Equations of motion::
 
     p_dot = R v                                         (2)
     v_dot = -w x v - (T/m) e3 + R^T (g e3 + b) - D v    (2), plus the bias b and drag
+    v_dot = -w x v - (T/m) e3 + R^T g e3 + b - D v      (bias_frame = "body")
     q_dot = 1/2 Xi(q) w                                 (5), (7)
     w_dot = J^-1 (tau - w x J w)                        (5)
 
@@ -35,9 +37,17 @@ of small quadrotors (e.g. Faessler, Franchi and Scaramuzza, IEEE RA-L 3(2), 2018
 coasting velocity component decays as ``v_i(t) = v_i(0) exp(-d_i t)``. With zero
 coefficients the equations are evaluated exactly as without the option.
 
+Bias frame (``bias_frame``): ``"inertial"`` (default) applies ``b`` as an acceleration
+fixed in the inertial frame, so the body sees ``R^T b`` (a wind push, a tilted
+ground); ``"body"`` adds ``b`` to the body-frame acceleration (2) as it stands, a
+constant bias "in the position acceleration dynamics" as Remark 2 of the paper
+writes them (a thrust-axis misalignment, an accelerometer-like offset). In the
+inertial dynamics a body-frame ``b`` is ``R b``, which turns with the vehicle.
+
 Ground contact (``ground=True``): a flat, rigid ground occupies ``p_z > 0``.
 The inertial vertical specific force acting on the vehicle is
-``a_z = g + b_z - (T/m) (R e3)_z`` (positive pushes it down into the ground).
+``a_z = g + b_z - (T/m) (R e3)_z`` (positive pushes it down into the ground), with
+``(R b)_z`` in place of ``b_z`` for a body-frame bias.
 
 * A vehicle that is ``landed`` stays exactly at rest (``v = w = 0``, ``p_z = 0``,
   horizontal position and attitude unchanged) as long as ``a_z >= 0`` at the
@@ -62,11 +72,14 @@ import math
 from quadfmu import paper
 
 from .kinematics import ZERO3, Q_IDENTITY, Mat3, Quat, Vec3, euler_zyx
-from .validation import (ParameterError, inertia as _inertia, integer, nonnegative, positive,
-                         vector as _vector)
+from .validation import (ParameterError, inertia as _inertia, integer, nonnegative, one_of,
+                         positive, vector as _vector)
 
 #: Inertia of the paper's vehicle (Section 5), kg m^2.
 J_PAPER: Mat3 = paper.J
+
+#: The frames the bias input ``b`` can be given in (the ``bias_frame`` parameter).
+BIAS_FRAMES: tuple[str, ...] = ("inertial", "body")
 
 #: The 13 state rates (p_dot, v_dot, q_dot, w_dot) that :meth:`QuadrotorPlant._rates` returns.
 Rates = tuple[float, float, float, float, float, float, float, float, float, float, float, float, float]
@@ -80,7 +93,8 @@ class QuadrotorPlant:
     ``p0, v0, q0, w0`` (``q0`` is normalised), ``ground`` (enable contact with
     the plane ``p_z = 0``), ``substeps`` (RK4 substeps per :meth:`step`) and the
     actuator limits ``T_max`` (N) and ``tau_max`` (N m, per body axis), 0 for none, and
-    the linear drag coefficients ``drag`` (1/s, per body axis, >= 0).
+    the linear drag coefficients ``drag`` (1/s, per body axis, >= 0), and ``bias_frame``
+    (``"inertial"`` or ``"body"``: the frame of the bias input ``b``).
     Invalid values raise :class:`ParameterError`.
 
     Attributes ``p, v, q, w`` (tuples) and ``landed`` (bool) give the state;
@@ -98,7 +112,8 @@ class QuadrotorPlant:
     def __init__(self, m: float = paper.M, J: object = J_PAPER, g: float = paper.G,
                  p0: object = ZERO3, v0: object = ZERO3, q0: object = Q_IDENTITY, w0: object = ZERO3,
                  ground: bool = True, substeps: int = 4, T_max: float = 0.0,
-                 tau_max: object = ZERO3, drag: object = ZERO3) -> None:
+                 tau_max: object = ZERO3, drag: object = ZERO3,
+                 bias_frame: str = "inertial") -> None:
         self.m = positive("m", m)
         self.J, self.Jinv = _inertia(J)
         self.g = positive("g", g)
@@ -112,6 +127,9 @@ class QuadrotorPlant:
         d = _vec3("drag", drag)
         self.drag: Vec3 = (nonnegative("drag", d[0]), nonnegative("drag", d[1]), nonnegative("drag", d[2]))
         self._dragged = d[0] > 0.0 or d[1] > 0.0 or d[2] > 0.0
+        self.bias_frame = one_of("bias_frame", bias_frame, BIAS_FRAMES)
+        self._body_bias = self.bias_frame == "body"
+        self._bb: Vec3 = ZERO3           # the body-frame bias of the step being integrated
         p0_ = _vec3("p0", p0)
         v0_ = _vec3("v0", v0)
         w0_ = _vec3("w0", w0)
@@ -180,7 +198,8 @@ class QuadrotorPlant:
     def _rates(self, aT: float, G: Vec3, tau: Vec3, vx: float, vy: float, vz: float, qx: float,
                qy: float, qz: float, qw: float, wx: float, wy: float, wz: float) -> Rates:
         """The right-hand side of (2) and (5) at ``(v, q, w)`` for fixed inputs (13 scalars out:
-        p_dot, v_dot, q_dot, w_dot). ``aT = T/m``, ``G = g e3 + b``, ``tau`` the torque."""
+        p_dot, v_dot, q_dot, w_dot). ``aT = T/m``, ``G = g e3 + b`` (inertial; ``g e3`` alone
+        for a body-frame bias, which is ``self._bb``), ``tau`` the torque."""
         (J11, J12, J13), (J21, J22, J23), (J31, J32, J33) = self.J
         (K11, K12, K13), (K21, K22, K23), (K31, K32, K33) = self.Jinv
         Gx, Gy, Gz = G
@@ -202,6 +221,11 @@ class QuadrotorPlant:
         ax = vy * wz - vz * wy + r11 * Gx + r21 * Gy + r31 * Gz           # v_dot, (2)
         ay = vz * wx - vx * wz + r12 * Gx + r22 * Gy + r32 * Gz
         az = vx * wy - vy * wx + r13 * Gx + r23 * Gy + r33 * Gz - aT
+        if self._body_bias:                                               # + b (body frame)
+            bx, by, bz = self._bb
+            ax += bx
+            ay += by
+            az += bz
         if self._dragged:                                                 # - D v
             dx, dy, dz = self.drag
             ax -= dx * vx
@@ -226,7 +250,7 @@ class QuadrotorPlant:
         clipped to the actuator limits, see :meth:`applied`). ``p`` does not enter the
         equations."""
         T, tau = self.applied(T, (tau[0], tau[1], tau[2]))
-        d = self._rates(T / self.m, (b[0], b[1], self.g + b[2]), tau,
+        d = self._rates(T / self.m, self._set_bias(b), tau,
                         v[0], v[1], v[2], q[0], q[1], q[2], q[3], w[0], w[1], w[2])
         return (d[0], d[1], d[2]), (d[3], d[4], d[5]), (d[6], d[7], d[8], d[9]), (d[10], d[11], d[12])
 
@@ -260,9 +284,13 @@ class QuadrotorPlant:
                 self.clipped_tau += 1
                 tau = applied
         aT = T / self.m
+        G = self._set_bias(b)
         if self.landed:
             x, y, z, s = self.q
-            if self.g + b[2] - aT * (s * s - x * x - y * y + z * z) >= 0.0:
+            bz = b[2] if not self._body_bias else (
+                2.0 * (x * z - s * y) * b[0] + 2.0 * (y * z + s * x) * b[1]
+                + (s * s - x * x - y * y + z * z) * b[2])     # (R b)_z
+            if self.g + bz - aT * (s * s - x * x - y * y + z * z) >= 0.0:
                 self.v = ZERO3                          # held at rest by the ground
                 self.w = ZERO3
                 if self.p[2] != 0.0:
@@ -271,7 +299,6 @@ class QuadrotorPlant:
             self.landed = False                         # lift-off
         if h == 0.0:
             return
-        G = (b[0], b[1], self.g + b[2])
         px, py, pz = self.p
         vx, vy, vz = self.v
         qx, qy, qz, qw = self.q
@@ -320,6 +347,15 @@ class QuadrotorPlant:
             self.p = (px, py, pz)
             self.v = (vx, vy, vz)
             self.w = (wx, wy, wz)
+
+
+    def _set_bias(self, b: Vec3) -> Vec3:
+        """``G`` of :meth:`_rates` for the bias ``b``: ``g e3 + b`` for an inertial bias; ``g e3``
+        for a body-frame one, which is kept for :meth:`_rates` in ``self._bb``."""
+        if self._body_bias:
+            self._bb = (b[0], b[1], b[2])
+            return (0.0, 0.0, self.g)
+        return (b[0], b[1], self.g + b[2])
 
 
 def _clip(x: float, lim: float) -> float:
