@@ -22,7 +22,8 @@ and yaw when it ends:
   yaw is not wrapped: after two laps it holds ``4 pi`` (the same heading as 0),
   because wrapping would put a jump into the signal that the filter would turn
   into a spurious full turn. The raw reference jumps from ``p0`` to the curve at
-  ``t_start``; the filter smooths that jump;
+  ``t_start``; the filter smooths that jump. With ``lemniscate_yaw = "fixed"``
+  (default ``"ramp"``, (81)) the yaw holds ``psi0`` along the path instead;
 * ``"circle"`` and ``"helix"``: ``p0``/``psi0`` before ``t_start``, then, with
   ``theta = phase0 + omega tau``::
 
@@ -159,6 +160,8 @@ KINDS = ("lemniscate", "hover", "step", "circle", "helix", "yaw_step", "yaw_ramp
 #: Kinds the governor can retime (smooth curves).
 GOVERNED_KINDS = ("lemniscate", "circle", "helix")
 YAW_MODES = ("fixed", "heading")
+#: Yaw along the lemniscate: the ramp psi of (81), or psi0 held.
+LEMNISCATE_YAWS = ("ramp", "fixed")
 TABLE_COLUMNS = ("t", "x", "y", "z", "psi")
 #: Largest number of RK4 substeps of the filter in one step (bounds the work of a doStep).
 MAX_SUBSTEPS = 10000
@@ -202,16 +205,19 @@ class _Constant(_Regime):
 
 
 class _Lemniscate(_Regime):
-    """The lemniscate of Gerono (81), started at ``t0``."""
+    """The lemniscate of Gerono (81), started at ``t0``; its yaw is the curve's parameter psi
+    (the ramp of (81)) or, with ``fixed_yaw`` set, that constant."""
 
-    def __init__(self, t0: float) -> None:
+    def __init__(self, t0: float, fixed_yaw: float | None = None) -> None:
         self.t0 = t0
+        self.fixed_yaw = fixed_yaw
 
     def value(self, t: float) -> Point4:
         psi = LEMNISCATE_RATE * (t - self.t0)
         c = math.cos(psi)
         s = math.sin(psi)
-        return (2.0 * c - 2.7, 2.0 * s * c - 1.2, (2.0 / 3.0) * c - 1.75, psi)
+        yaw = psi if self.fixed_yaw is None else self.fixed_yaw
+        return (2.0 * c - 2.7, 2.0 * s * c - 1.2, (2.0 / 3.0) * c - 1.75, yaw)
 
     def derivatives(self, t: float) -> tuple[float, ...]:
         w = LEMNISCATE_RATE
@@ -225,6 +231,8 @@ class _Lemniscate(_Regime):
         out = [2.0 * c - 2.7, s2 - 1.2, (2.0 / 3.0) * c - 1.75]
         for k in range(4):
             out += [x[k], y[k], x[k] / 3.0]
+        if self.fixed_yaw is not None:
+            return (*out, self.fixed_yaw, 0.0, 0.0)
         return (*out, psi, w, 0.0)
 
 
@@ -479,6 +487,7 @@ class ReferenceGenerator:
     (>= 0, may be fractional) for the lemniscate; ``centre`` (m), ``radius`` (m, > 0),
     ``omega`` (rad/s, nonzero), ``climb_rate`` (m/s, upward), ``turns`` (> 0),
     ``phase0`` (rad) and ``yaw_mode`` ("fixed" or "heading") for a circle or helix;
+    ``lemniscate_yaw`` ("ramp", (81), or "fixed": psi0) for the lemniscate;
     ``waypoints``, ``waypoint_times`` (Strings) and ``speed`` (m/s, > 0) for waypoints;
     ``table_file`` (a CSV path) for a table; ``governor`` with ``m`` (kg), ``T_max``
     (N), ``g`` (m/s^2), ``k_margin`` (m/s^2, the k_min the governor leaves for the
@@ -508,7 +517,8 @@ class ReferenceGenerator:
                  substeps=4, psi1=0.0, yaw_rate=0.5, centre=(0.0, 0.0, -1.0), radius=1.0,
                  omega=0.5, climb_rate=0.0, turns=1.0, phase0=0.0, yaw_mode="fixed",
                  waypoints="", waypoint_times="", speed=1.0, table_file="", governor=False,
-                 m=paper.M, T_max=paper.T_MAX, g=paper.G, k_margin=1.0, governor_ramp=3.0):
+                 m=paper.M, T_max=paper.T_MAX, g=paper.G, k_margin=1.0, governor_ramp=3.0,
+                 lemniscate_yaw="ramp"):
         one_of("kind", kind, KINDS)
         self.kind = kind
         # every number is checked, whatever the kind uses (an FMU refuses any invalid one)
@@ -530,6 +540,8 @@ class ReferenceGenerator:
         self.phase0 = finite("phase0", phase0)
         one_of("yaw_mode", yaw_mode, YAW_MODES)
         self.yaw_mode = yaw_mode
+        one_of("lemniscate_yaw", lemniscate_yaw, LEMNISCATE_YAWS)
+        self.lemniscate_yaw = lemniscate_yaw
         self.speed = positive("speed", speed)
         self.f_n = positive("f_n", f_n)
         self.order = integer("order", order, 5, 12)
@@ -588,7 +600,8 @@ class ReferenceGenerator:
         else:
             if kind == "lemniscate":
                 sigma_end = self.laps * LAP_TIME
-                curve = _Lemniscate(0.0 if self.governor else t0)
+                curve = _Lemniscate(0.0 if self.governor else t0,
+                                    self.psi0 if lemniscate_yaw == "fixed" else None)
                 what = "the lemniscate"
             else:
                 curve, sigma_end = self._circle(kind, t0)

@@ -55,6 +55,8 @@ class QuadReference(QuadfmuSlave):
         scalar("order", "Integer", 5, "order of the reference filter, >= 5 [-]"),
         scalar("filtered", "Boolean", True, "apply the filter (false: raw analytic reference) [-]"),
         scalar("substeps", "Integer", 4, "RK4 substeps of the filter per communication step [-]"),
+        scalar("lemniscate_yaw", "String", "ramp", "yaw along the lemniscate: 'ramp' (psi of (81)) or "
+                                                   "'fixed' (psi0) [-]"),
     )
     OUTPUTS = (
         vector("p_d", "desired position p_d, inertial NED frame [m]"),

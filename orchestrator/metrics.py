@@ -42,6 +42,10 @@ Criteria compare a metric with a limit (<=, <, >=, >); a list passes when every
 component passes, and the reported value is the worst component (the largest for
 <= and <, the smallest for >= and >); a NaN never passes. Comparisons check
 ``variant_value op other_value`` for each variant in ``against`` (component-wise).
+
+Claims (:func:`evaluate_claims`) set a published result about the hardware against a metric:
+the ratio simulation / paper and "agrees" or "differs". They are reported beside the
+criteria and never change whether a run passed.
 """
 from __future__ import annotations
 
@@ -51,12 +55,13 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from .results import (ComparisonResult, CriterionResult, MetricValue, RunResult, _describe,
-                      json_number)
-from .schema import CriterionSpec, MetricSpec, Scenario
+from .results import (ClaimResult, ComparisonResult, CriterionResult, MetricValue, RunResult,
+                      _describe, json_number)
+from .schema import ClaimSpec, CriterionSpec, MetricSpec, Scenario
 
 __all__ = ["MetricValue", "CriterionResult", "ComparisonResult", "compute_metric",
-           "evaluate_metrics", "evaluate_criteria", "evaluate_run", "evaluate_comparisons",
+           "evaluate_metrics", "evaluate_criteria", "evaluate_claims", "evaluate_run",
+           "evaluate_comparisons", "ClaimResult",
            "json_number", "wrap_angle"]
 
 OPS: dict[str, Callable[[float, float], bool]] = {
@@ -200,10 +205,42 @@ def evaluate_criteria(criteria: Sequence[CriterionSpec], metrics: Mapping[str, M
     return out
 
 
+def evaluate_claims(claims: Sequence[ClaimSpec], metrics: Mapping[str, MetricValue],
+                    variant: str | None = None) -> list[ClaimResult]:
+    """Each claim's published value against the simulated metric: the ratio simulation / paper
+    per component, and whether they agree (a bound claim: ``value op paper``; a value claim:
+    ``|ratio - 1| <= rtol``). A NaN value or a missing component differs."""
+    out = []
+    for c in claims:
+        if variant is not None and c.variants is not None and variant not in c.variants:
+            continue
+        comps = list(metrics[c.metric].components)
+        if c.component is not None:
+            comps = [comps[c.component]] if c.component < len(comps) else [math.nan]
+        paper = c.paper if isinstance(c.paper, list) else [c.paper] * len(comps)
+        note = c.note
+        if len(paper) != len(comps):
+            note = "; ".join(x for x in (note, f"{len(paper)} published values for {len(comps)} "
+                                               "simulated components") if x)
+            comps = (comps + [math.nan] * len(paper))[:len(paper)]
+        ratios = [v / p if p != 0.0 else math.nan for v, p in zip(comps, paper)]
+        if c.op is not None:
+            agrees = bool(comps) and all(not math.isnan(v) and OPS[c.op](v, p) for v, p in zip(comps, paper))
+        else:
+            agrees = bool(comps) and all(not math.isnan(r) and abs(r - 1.0) <= c.rtol for r in ratios)
+
+        def one(xs: list[float]) -> float | list[float]:
+            return xs if isinstance(c.paper, list) else xs[0]
+        out.append(ClaimResult(c.name, c.metric, c.paper, one(comps), one(ratios), agrees, c.op,
+                               c.rtol, c.source, c.role, note))
+    return out
+
+
 def evaluate_run(scenario: Scenario, result: RunResult) -> None:
-    """Fill a RunResult's metrics, criteria and passed flag."""
+    """Fill a RunResult's metrics, criteria, claims and passed flag (the claims never enter it)."""
     result.metrics = evaluate_metrics(scenario, result.time, result.names, result.values)
     result.criteria = evaluate_criteria(scenario.criteria, result.metrics, result.variant)
+    result.claims = evaluate_claims(scenario.claims, result.metrics, result.variant)
     result.passed = result.status == "completed" and all(c.passed for c in result.criteria)
 
 

@@ -3,7 +3,8 @@
 Single run, in DIR:
     timeseries.csv    header ``time,fmu.var,...``; values with 17 significant digits
     metrics.json      scenario, passed, status, message, criteria, every metric under
-                      its own name, notes, wall_s, total_s, sim_s, steps, algorithm, ...
+                      its own name, notes, wall_s, total_s, sim_s, steps, algorithm, ...;
+                      claims (paper, simulation, ratio, verdict) when the scenario has any
     scenario.json     the scenario as run: its TOML with what it extends merged in
     <plots>.png       one per [[plots]] entry
 
@@ -23,7 +24,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .results import CriterionResult, RunResult, VariantsResult, json_number
+from .results import ClaimResult, CriterionResult, RunResult, VariantsResult, json_number
 from .schema import PlotSpec, Scenario
 
 __all__ = ["write_outputs", "write_timeseries", "run_dict", "metrics_document",
@@ -74,6 +75,8 @@ def run_dict(scenario: Scenario, result: RunResult) -> dict[str, Any]:
         "order": list(result.order),
         "criteria": [c.as_dict() for c in result.criteria],
     })
+    if scenario.claims:
+        d["claims"] = [c.as_dict() for c in result.claims]
     notes: dict[str, list[str]] = {}
     nonfinite: dict[str, Any] = {}
     for name, m in result.metrics.items():
@@ -166,6 +169,27 @@ def _criteria_table(criteria: Sequence[CriterionResult], indent: str = "") -> li
     return lines
 
 
+def _claims_table(claims: Sequence[ClaimResult], indent: str = "") -> list[str]:
+    """Paper against simulation, the ratio and "agrees" or "differs", one line per claim."""
+    if not claims:
+        return []
+
+    def fmt(v: float | list[float]) -> str:
+        return "[" + ", ".join(_fmt(x) for x in v) + "]" if isinstance(v, list) else _fmt(v)
+
+    rows = []
+    for c in claims:
+        test = f"{c.op} paper" if c.op else f"within {c.rtol:g}"
+        role = " (calibrated on it)" if c.role == "calibration" else ""
+        rows.append((c.name, fmt(c.paper), fmt(c.value), fmt(c.ratio), test, c.verdict + role))
+    header = ("claim", "paper", "simulation", "ratio", "test", "verdict")
+    widths = [max(len(r[i]) for r in rows + [header]) for i in range(len(header))]
+    lines = [f"{indent}claims (published results about the hardware; they do not decide the exit code):"]
+    for r in [header] + rows:
+        lines.append(indent + "  " + "  ".join(x.ljust(w) for x, w in zip(r, widths)).rstrip())
+    return lines
+
+
 MAX_WARNINGS_IN_SUMMARY = 5
 
 
@@ -205,6 +229,7 @@ def format_summary(scenario: Scenario, out: RunResult | VariantsResult) -> str:
         if not out.criteria:
             for name, m in out.metrics.items():
                 lines.append(f"  {name} = {_fmt(m.value)}")
+        lines += _claims_table(out.claims, "  ")
         lines.append("PASSED" if out.passed else "FAILED")
         return "\n".join(lines)
 
@@ -238,6 +263,7 @@ def format_summary(scenario: Scenario, out: RunResult | VariantsResult) -> str:
         failed = [c for c in r.criteria if not c.passed]
         for line in _criteria_table(failed, f"  {name}: "):
             lines.append(line)
+        lines += _claims_table(r.claims, f"  {name}: ")
     for c in out.comparisons:
         vals = ", ".join(f"{k} {_fmt(v)}" for k, v in c.against.items())
         lines.append(f"  {c.name}: {c.variant} {_fmt(c.value)} {c.op} {vals}  "

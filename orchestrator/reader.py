@@ -13,8 +13,8 @@ except ModuleNotFoundError:      # Python 3.10
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
-from .schema import (_FMU_KEY_RE, ALGORITHMS, COMPARISON_OPS, METRIC_KINDS, PLOT_KINDS,
-                     RESERVED_RESULT_KEYS, AbortSpec, AgreeSpec, ComparisonSpec, ConnectionSpec,
+from .schema import (_FMU_KEY_RE, ALGORITHMS, CLAIM_ROLES, COMPARISON_OPS, METRIC_KINDS, PLOT_KINDS,
+                     RESERVED_RESULT_KEYS, AbortSpec, AgreeSpec, ClaimSpec, ComparisonSpec, ConnectionSpec,
                      CriterionSpec, EventSpec, FmuSpec, MetricSpec, PlotSpec, Scenario,
                      ScenarioError, VariantSpec, split_signal)
 
@@ -220,7 +220,8 @@ def _read_toml(path: Path, file: str) -> dict[str, Any]:
 
 
 #: arrays of tables that a scenario extending another merges entry by entry, by this key
-KEYED_ARRAYS = {"plots": "file", "criteria": "name", "comparisons": "name", "agree": "variables"}
+KEYED_ARRAYS = {"plots": "file", "criteria": "name", "comparisons": "name", "agree": "variables",
+                "claims": "name"}
 
 
 def _absolute_paths(data: dict[str, Any], folder: Path) -> None:
@@ -335,7 +336,7 @@ def load_scenario(path: str | Path, display_name: str | None = None) -> Scenario
 
 _TOP_KEYS = ("scenario", "fmus", "connections", "events", "record", "abort", "metrics",
              "criteria", "plots", "variants", "comparisons", "summary", "agree",
-             "sweep")
+             "sweep", "claims")
 
 
 def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
@@ -559,6 +560,9 @@ def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
         at.done(("variables", "note", "rtol"))
         agree.append(AgreeSpec(i, variables, note, rtol))
 
+    claims = _parse_claims(top, metrics, variants)
+    _refuse_repeats(file, claims, "name", "claim name")
+
     # [sweep]: a design of runs for a sweep of this scenario; a single run ignores it, and
     # the sweep (quadfmu.orchestrator.sweep) validates its keys from ``Scenario.source``
     sweep = top.raw("sweep", None)
@@ -570,7 +574,52 @@ def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
                     fmus=fmus, connections=connections, events=events, record=record,
                     abort=abort, metrics=metrics, criteria=criteria, plots=plots,
                     variants=variants, comparisons=comparisons,
-                    summary_metrics=summary_metrics, agree=agree, source=copy.deepcopy(dict(data)))
+                    summary_metrics=summary_metrics, agree=agree, claims=claims,
+                    source=copy.deepcopy(dict(data)))
+
+
+def _parse_claims(top: "_Table", metrics: Mapping[str, MetricSpec],
+                  variants: Mapping[str, VariantSpec]) -> list[ClaimSpec]:
+    """The [[claims]] entries: published results set against a metric (schema.ClaimSpec)."""
+    claims: list[ClaimSpec] = []
+    for i, ct in enumerate(top.array_of_tables("claims")):
+        metric = ct.string("metric")
+        if metric not in metrics:
+            raise ct.err("metric", f"unknown metric {metric!r} ({_suggest(metric, metrics)})")
+        name = ct.string("name", metric)
+        paper_raw = ct.raw("paper")
+        values = paper_raw if isinstance(paper_raw, list) else [paper_raw]
+        if not values or not all(_is_number(x) and math.isfinite(float(x)) for x in values):
+            raise ct.err("paper", "expected a finite number or an array of finite numbers, got "
+                                  f"{paper_raw!r}")
+        paper: float | list[float] = ([float(x) for x in values] if isinstance(paper_raw, list)
+                                      else float(paper_raw))
+        op = ct.string("op", None, choices=COMPARISON_OPS)
+        rtol = ct.number("rtol", 0.25)
+        if rtol < 0:
+            raise ct.err("rtol", f"must be >= 0, got {rtol:g}")
+        if op is not None and "rtol" in ct.data:
+            raise ct.err("rtol", "a claim is a bound (op) or a value (rtol), not both")
+        if op is None and any(float(x) == 0.0 for x in values):
+            raise ct.err("paper", "a value claim needs a nonzero published value (its ratio); "
+                                  "state a bound with op instead")
+        component = ct.raw("component", None)
+        if component is not None and (isinstance(component, bool) or not isinstance(component, int)
+                                      or component < 0):
+            raise ct.err("component", f"expected an integer >= 0, got {component!r}")
+        if component is not None and isinstance(paper_raw, list):
+            raise ct.err("component", "give one published value for one component")
+        source = ct.string("source", "")
+        role = ct.string("role", "prediction", choices=CLAIM_ROLES)
+        note = ct.string("note", "")
+        cv = ct.strings("variants", None)
+        for j, v in enumerate(cv or []):
+            if v not in variants:
+                raise ct.err(f"variants[{j}]", f"unknown variant {v!r} ({_suggest(v, variants)})")
+        ct.done(("name", "metric", "paper", "op", "rtol", "component", "source", "role", "note",
+                 "variants"))
+        claims.append(ClaimSpec(i, name, metric, paper, op, rtol, component, source, role, note, cv))
+    return claims
 
 
 def _parse_fmu(ft: _Table, key: str, base_dir: Path) -> FmuSpec:

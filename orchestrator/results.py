@@ -117,6 +117,43 @@ class CriterionResult:
 
 
 @dataclass
+class ClaimResult:
+    """A published result set against the simulation: ``agrees`` (never a verdict of the run),
+    ``ratio`` = simulation / paper per component."""
+    name: str
+    metric: str
+    paper: float | list[float]
+    value: float | list[float]
+    ratio: float | list[float]
+    agrees: bool
+    op: str | None = None
+    rtol: float = 0.25
+    source: str = ""
+    role: str = "prediction"
+    note: str = ""
+
+    @property
+    def verdict(self) -> str:
+        return "agrees" if self.agrees else "differs"
+
+    def as_dict(self) -> dict[str, Any]:
+        def js(v):
+            return [json_number(x) for x in v] if isinstance(v, list) else json_number(v)
+        d: dict[str, Any] = {"name": self.name, "metric": self.metric, "paper": js(self.paper),
+                             "simulation": js(self.value), "ratio": js(self.ratio),
+                             "verdict": self.verdict, "role": self.role}
+        if self.op is not None:
+            d["op"] = self.op
+        else:
+            d["rtol"] = self.rtol
+        if self.source:
+            d["source"] = self.source
+        if self.note:
+            d["note"] = self.note
+        return d
+
+
+@dataclass
 class ComparisonResult:
     name: str
     metric: str
@@ -161,6 +198,7 @@ class RunResult:
     logs: dict[str, list[LogEntry]] = field(default_factory=dict)
     metrics: dict[str, MetricValue] = field(default_factory=dict)
     criteria: list[CriterionResult] = field(default_factory=list)
+    claims: list[ClaimResult] = field(default_factory=list)   # never part of ``passed``
     passed: bool = False
     notes: list[str] = field(default_factory=list)             # scenario [[agree]] notes
     # the buffer as read after initialization (row 0) and after each step (row k + 1):

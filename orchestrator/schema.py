@@ -39,7 +39,15 @@ Schema (all times in seconds)::
                           NaN/Inf or its magnitude exceeds max_abs
     [metrics.NAME]        kind, signals, minus, divide, reduce, window, threshold, wrap
                           (see quadfmu.orchestrator.metrics)
-    [[criteria]]          name, metric, op, limit, variants (optional subset)
+    [[criteria]]          name, metric, op, limit, variants (optional subset): what the
+                          simulation itself must satisfy; they decide the exit code
+    [[claims]]            name, metric, paper, and op (a bound: the simulation agrees when
+                          metric op paper) or rtol (a value, default 0.25: agrees when
+                          |metric / paper - 1| <= rtol); component (one component of a
+                          vector metric), source, role = "prediction" | "calibration",
+                          note, variants: a published result about the hardware, shown
+                          paper against simulation with "agrees" or "differs" and the
+                          ratio; a claim never decides the exit code
     [[plots]]             file, title, kind = time|xy|xyz, signals, minus, labels,
                           xlabel, ylabel, overlay, hline, invert = ["z"],
                           unwrap = true (time plots of angles)
@@ -61,6 +69,7 @@ ALGORITHMS = ("gauss-seidel", "jacobi")
 METRIC_KINDS = ("rmse", "max", "min", "final", "mean", "settle_time", "integral", "max_abs",
                 "change", "ratio", "slope", "value")
 COMPARISON_OPS = ("<=", "<", ">=", ">")
+CLAIM_ROLES = ("prediction", "calibration")
 PLOT_KINDS = ("time", "xy", "xyz")
 # Keys of metrics.json that a metric name may not take.
 RESERVED_RESULT_KEYS = frozenset({
@@ -68,6 +77,7 @@ RESERVED_RESULT_KEYS = frozenset({
     "wall_s", "total_s", "sim_s", "algorithm", "steps", "step_size", "start_time",
     "stop_time", "notes", "variants", "comparisons", "fmu_messages", "in_process",
     "failure", "signals", "metrics", "nonfinite", "order", "description", "scenario_notes",
+    "claims",
 })
 
 _FMU_KEY_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
@@ -186,6 +196,28 @@ class CriterionSpec:
 
 
 @dataclass
+class ClaimSpec:
+    """A published result about the hardware (a paper's measured value or stated bound), set
+    against the simulation's metric. It is reported as agreeing or differing; it never decides
+    whether a run passed."""
+    index: int
+    name: str
+    metric: str
+    paper: float | list[float]          # the published value (or bound), per component
+    op: str | None = None               # a bound claim: agrees when metric op paper
+    rtol: float = 0.25                  # a value claim: agrees when |metric/paper - 1| <= rtol
+    component: int | None = None        # one component of a vector metric
+    source: str = ""                    # where the paper states it
+    role: str = "prediction"            # "calibration": the model was fitted on this claim
+    note: str = ""
+    variants: list[str] | None = None
+
+    @property
+    def key(self) -> str:
+        return f"claims[{self.index}]"
+
+
+@dataclass
 class PlotSpec:
     index: int
     file: str
@@ -271,6 +303,7 @@ class Scenario:
     comparisons: list[ComparisonSpec]
     summary_metrics: list[str] | None
     agree: list[AgreeSpec] = field(default_factory=list)
+    claims: list[ClaimSpec] = field(default_factory=list)
     source: dict[str, Any] | None = None   # the TOML as read, with what it extends merged in
 
     @property
