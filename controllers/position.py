@@ -27,7 +27,9 @@ u_sat = R^T u_sl. Their derivatives use only available signals: the
 reference derivatives, the measured body rate w (R_dot = R [w x]), and the
 inertial acceleration error that the commanded thrust produces at the
 measured attitude, x_v_dot = g e3 - (T/m) R e3 - p_d_ddot (the bias b is
-unknown to the controller and taken as zero). In d2/dt2 (R^T) the vehicle's
+unknown to the controller and taken as zero; with ``bias_estimate = "integral"`` it is
+taken as the integral action's output s(k_eta eta, eps2 k_min), which equals b at the
+equilibrium of (49), held constant over the sample: docs/bias.md). In d2/dt2 (R^T) the vehicle's
 angular acceleration is not measured; ``w_dot_estimate`` selects its stand-in:
 ``"previous"`` (default), the previous sample's w_d_dot; ``"feedforward"``, the
 angular acceleration the torque (61) produces when tau_n = 0,
@@ -70,6 +72,9 @@ MODES = (MODE_IDLE, MODE_TAKEOFF, MODE_ACTIVE)
 COUPLINGS = ("paper", "full", "off")
 #: the stand-ins for the vehicle's angular acceleration in d2/dt2 R^T (``w_dot_estimate``)
 W_DOT_ESTIMATES = ("previous", "feedforward")
+#: what the acceleration error x_v_dot of (39)'s derivatives assumes for the unknown bias b
+#: (``bias_estimate``): "zero", or "integral", the integral action's output s(k_eta eta, eps2 k_min)
+BIAS_ESTIMATES = ("zero", "integral")
 
 #: A value and its first two time derivatives.
 Jet = tuple[float, float, float]
@@ -256,7 +261,7 @@ class PositionControllerBase:
                  eps1: float = paper.EPS1, p: float = paper.P, use_integral: bool = True,
                  a_takeoff: float = 0.5, k_p: float | None = None, k_v: float | None = None,
                  k_eta: float | None = None, coupling: str = "paper",
-                 w_dot_estimate: str = "previous") -> None:
+                 w_dot_estimate: str = "previous", bias_estimate: str = "zero") -> None:
         self.m = positive("m", m)
         self.g = positive("g", g)
         self.T_max = finite("T_max", T_max)
@@ -275,6 +280,9 @@ class PositionControllerBase:
         self.coupling_form = coupling
         one_of("w_dot_estimate", w_dot_estimate, W_DOT_ESTIMATES)
         self.w_dot_estimate = w_dot_estimate
+        one_of("bias_estimate", bias_estimate, BIAS_ESTIMATES)
+        self.bias_estimate = bias_estimate
+        self._bias_from_integral = bias_estimate == "integral"
         # every law uses the same gains: (A18) from q1, q2, q3, or explicit k_p, k_v, k_eta
         G = self.gains = select_gains(q1, q2, q3, k_p, k_v, k_eta)
         # (k_p, k_v, k_eta, a, b, c) as plain floats, for the 100 Hz path
@@ -318,6 +326,11 @@ class PositionControllerBase:
 
     def coupling(self, ctx: Any, x_v_d: Vec3) -> tuple[Vec3, Vec3]:
         return ZERO3, ZERO3
+
+    def bias_hat(self, ctx: Any) -> Vec3:
+        """The law's estimate of the bias b (inertial) for ``bias_estimate = "integral"``: 0 for
+        a law without integral action."""
+        return ZERO3
 
     def integrator(self) -> Vec3:
         """The integrator state reported as the ``eta`` output (inertial)."""
@@ -426,6 +439,9 @@ class PositionControllerBase:
         Re3 = (R[0][2], R[1][2], R[2][2])
         Tm = T / m
         x_v_d = (-Tm * Re3[0] - a_d[0], -Tm * Re3[1] - a_d[1], g - Tm * Re3[2] - a_d[2])
+        if self._bias_from_integral:
+            bh = self.bias_hat(ctx)
+            x_v_d = (x_v_d[0] + bh[0], x_v_d[1] + bh[1], x_v_d[2] + bh[2])
         u_sld = self.law_rate(ctx, x_v_d)
         # u_sat = R^T u_sl, R_dot = R [w x]
         wxu = cross(w, u_sat)
@@ -558,6 +574,14 @@ class SaturatedPositionController(IntegralState):
         self._eta_dot = eta_dot
         ctx = _SaturatedLawContext(u1, u2, s1, x_v, u_sl, y, cc, kap1, beta1, r1, k1, k2, eta_dot, My)
         return u_sl, ctx
+
+    def bias_hat(self, ctx: _SaturatedLawContext) -> Vec3:
+        """s(k_eta eta, eps2 k_min): at the equilibrium of (49) it cancels the bias, b = s2."""
+        if not self.use_integral:
+            return ZERO3
+        u2 = ctx.u2
+        kap2 = S.kappa_beta(u2, ctx.k2[0], self.p)[0]
+        return (kap2 * u2[0], kap2 * u2[1], kap2 * u2[2])
 
     def law_rate(self, ctx: _SaturatedLawContext, x_v_d: Vec3) -> Vec3:
         k_p, k_v, k_eta, _, _, _ = self._gains

@@ -58,6 +58,9 @@ POSITION_CONTROLLER_PARAMETERS = (
     scalar("w_dot_estimate", "String", "previous", "angular acceleration assumed in d2/dt2 R^T for w_d_dot: "
                                                    "'previous' = the last sample's w_d_dot, 'feedforward' = "
                                                    "R~ w_d_dot - e_w x R~ w_d, the (61) torque's with tau_n = 0 [-]"),
+    scalar("bias_estimate", "String", "zero", "bias b assumed in x_v_dot for w_d, w_d_dot (39): 'zero', or "
+                                              "'integral' = s(k_eta eta, eps2 k_min), the integral's output; "
+                                              "laws without the integral take 0 [-]"),
 )
 
 

@@ -271,8 +271,8 @@ def _plots(scenario: Scenario, design: Design, layout: Layout,
 
 def _map(plt, colors, scenario, design, layout, rows, xa, ya, metric, variant, path: Path) -> None:
     op = next((c.op for c in scenario.criteria if c.metric == metric), "<=")
-    x = np.array([float(r[xa]) for r in rows])
-    y = np.array([float(r[ya]) for r in rows])
+    x, xticks = _coordinates(rows, xa)
+    y, yticks = _coordinates(rows, ya)
     c = np.array([_colour_value(scenario, layout, r, metric) for r in rows])
     ok = np.array([bool(r["passed"]) for r in rows])
     fig, ax = plt.subplots(figsize=(7.2, 5.6), dpi=110)
@@ -343,11 +343,26 @@ def _map(plt, colors, scenario, design, layout, rows, xa, ya, metric, variant, p
         ax.set_xlabel(xa)
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=8)
     ax.set_ylabel(ya)
+    if xticks:
+        ax.set_xticks(range(len(xticks)), xticks)
+    if yticks:
+        ax.set_yticks(range(len(yticks)), yticks)
     ax.set_title(f"{scenario.name}{' / ' + str(variant) if variant else ''}: "
                  f"{int(ok.sum())}/{len(rows)} runs passed")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def _coordinates(rows, axis: str) -> tuple[np.ndarray, list[str] | None]:
+    """A map axis's values as numbers; the values of an axis of words (true/false, names) as
+    the positions 0, 1, ... of their sorted list, which is returned for the tick labels."""
+    values = [r[axis] for r in rows]
+    try:
+        return np.array([float(v) for v in values]), None
+    except (TypeError, ValueError):
+        words = sorted({str(v) for v in values})
+        return np.array([float(words.index(str(v))) for v in values]), words
 
 
 def _edges(v) -> np.ndarray:
