@@ -6,8 +6,8 @@ context: where the scenarios are, and the FMUs the builder makes (or their slave
                          [--in-process] [--variant NAME ...] [--no-plots]
     quadfmu sweep SCENARIO [--grid NAME=VALUES ...] [--sample NAME=DIST ...] [--samples N]
                            [--workers N] [--dask ADDRESS|local] [--out DIR] [--resume] ...
-    quadfmu list | build --out DIR | bench [--sweep] | report | sim-to-real | check | masters
-            | export-ssp | host-env
+    quadfmu list | build --out DIR | bench [--sweep] | report | sim-to-real | calibrate | check
+            | masters | export-ssp | host-env
 
 Exit codes: 0 when the run completed and every criterion and comparison passed; 1 when
 one failed or the run failed or diverged; 2 on bad input, reported as one line on stderr.
@@ -25,7 +25,7 @@ from quadfmu.interop.compliance import command as compliance
 from quadfmu.orchestrator import command as engine
 from quadfmu.orchestrator.command import EXIT_OK, Command, model_resolver, resolve_scenario_path
 from quadfmu.orchestrator.sweep import command as sweep
-from quadfmu.report import comparisons, sim_to_real
+from quadfmu.report import calibrate, comparisons, sim_to_real
 
 
 def scenarios_dir():
@@ -101,6 +101,9 @@ COMMANDS: dict[str, Command] = {
     "sim-to-real": Command("fly the AR.Drone experiment with each effect alone and all together: "
                            "the sim-to-real table (docs/sim-to-real.md)", sim_to_real.configure,
                            lambda a: sim_to_real.generate(a, _resolver(a), scenarios_dir())),
+    "calibrate": Command("fit a scenario's unmeasured parameter to the published results it is "
+                         "calibrated on (default: the AR.Drone drag on Table 2 x/y)", calibrate.configure,
+                         lambda a: calibrate.generate(a, _resolver(a), scenarios_dir())),
     "check": Command("FMI 2.0 compliance checks of FMUs", compliance.configure,
                      lambda a: compliance.command(a, built_fmus, scenarios_dir())),
     "masters": Command("compare a scenario on libcosim, Ecos and the FMU Container with our runs",

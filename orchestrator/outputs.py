@@ -174,14 +174,16 @@ def _claims_table(claims: Sequence[ClaimResult], indent: str = "") -> list[str]:
     if not claims:
         return []
 
-    def fmt(v: float | list[float]) -> str:
-        return "[" + ", ".join(_fmt(x) for x in v) + "]" if isinstance(v, list) else _fmt(v)
+    def fmt(v: float | list[float], ratio: bool = False) -> str:
+        def one(x: float) -> str:
+            return "-" if ratio and not math.isfinite(x) else (f"{x:.3g}" if ratio else _fmt(x))
+        return "[" + ", ".join(one(x) for x in v) + "]" if isinstance(v, list) else one(v)
 
     rows = []
     for c in claims:
-        test = f"{c.op} paper" if c.op else f"within {c.rtol:g}"
+        test = f"sim {c.op} paper" if c.op else f"ratio within 1 +- {c.rtol:g}"
         role = " (calibrated on it)" if c.role == "calibration" else ""
-        rows.append((c.name, fmt(c.paper), fmt(c.value), fmt(c.ratio), test, c.verdict + role))
+        rows.append((c.name, fmt(c.paper), fmt(c.value), fmt(c.ratio, True), test, c.verdict + role))
     header = ("claim", "paper", "simulation", "ratio", "test", "verdict")
     widths = [max(len(r[i]) for r in rows + [header]) for i in range(len(header))]
     lines = [f"{indent}claims (published results about the hardware; they do not decide the exit code):"]

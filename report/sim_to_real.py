@@ -38,6 +38,19 @@ SCENARIO = "ardrone-experiment"
 TABLE2 = (0.0373, 0.0580, 0.0189)
 #: the metrics read from each run
 RMSE, MAX_STEADY = "rmse_m", "max_error_steady_m"
+#: the position controller takes over at 6 s (lemniscate.toml): a touch of the floor from
+#: then on is a ground contact after take-off
+AIRBORNE_FROM = 6.0
+
+
+def first_ground_contact(res) -> float | None:
+    """The first time from AIRBORNE_FROM at which the plant rests on the ground, or None."""
+    try:
+        on = res.signal("plant.on_ground")
+    except KeyError:
+        return None
+    hits = np.nonzero((res.time >= AIRBORNE_FROM) & (on > 0.5))[0]
+    return float(res.time[hits[0]]) if hits.size else None
 
 
 def _expand(fmu: str, params: dict) -> dict:
@@ -129,7 +142,7 @@ def _rows(path: Path, resolver, in_process: bool):
         peak = m[MAX_STEADY].value if MAX_STEADY in m else math.nan
         print(f"{label:<40} {status:<10} RMSE {', '.join(f'{x:.4g}' for x in rmse)} m", flush=True)
         rows.append({"label": label, "status": status, "rmse": rmse, "peak": peak, "result": res,
-                     "message": res.message or ""})
+                     "message": res.message or "", "ground": first_ground_contact(res)})
     return rows
 
 
@@ -195,15 +208,16 @@ def _document(rows, sc_name: str, out: Path, figs: list[Path]) -> str:
              "experiment's Table 2. RMSE per axis over the steady state (from 15 s, the scenario's",
              "`rmse_m`), the largest ||e_p|| from 15 s, and whether the run completed. Where each",
              "effect's figure comes from: README, \"Section 6 in simulation\".", "",
-             "| case | RMSE x [m] | RMSE y [m] | RMSE z [m] | max ‖e_p‖ from 15 s [m] | run |",
-             "|---|---|---|---|---|---|"]
+             "| case | RMSE x [m] | RMSE y [m] | RMSE z [m] | max ‖e_p‖ from 15 s [m] | ground contact after take-off | run |",
+             "|---|---|---|---|---|---|---|"]
     for r in rows:
         ok = r["status"] == "completed"
-        cells = [_num(x) if ok else "—" for x in r["rmse"]] + [_num(r["peak"]) if ok else "—"]
+        ground = "none" if r.get("ground") is None else f"at {r['ground']:.2f} s"
+        cells = [_num(x) if ok else "—" for x in r["rmse"]] + [_num(r["peak"]) if ok else "—", ground]
         run = r["status"] if ok else f"{r['status']}: {r['message']}".replace("|", "\\|")
         lines.append(f"| {r['label']} | " + " | ".join(cells) + f" | {run} |")
     lines.append("| Table 2 (AR.Drone 2.0 experiment) | " + " | ".join(f"{x:.4f}" for x in TABLE2)
-                 + " | — | measured |")
+                 + " | — | none reported | measured |")
     lines.append("")
     for f in figs:
         rel = os.path.relpath(f.resolve(), out.parent.resolve())

@@ -273,10 +273,20 @@ def test_the_experiment_runs_and_writes_its_rmse_beside_table_2(tmp_path, capsys
     assert code == (0 if doc["passed"] else 1)
     assert doc["rmse_table2_m"] == list(sim_to_real.TABLE2)
     assert len(doc["rmse_m"]) == 3 and all(x > 0 for x in doc["rmse_m"])
-    # the claims on the commanded values hold whatever the effects do
+    # the criteria on the commanded values hold whatever the effects do
     passed = {c["name"]: c["passed"] for c in doc["criteria"]}
     assert passed["bounds: ||u_sat|| <= k_min at every step"]
     assert passed["bounds: T >= 0"]
+    # the paper's statements about the hardware are claims, paper against simulation, and do
+    # not decide the exit code; the x/y RMSE are the calibration targets
+    claims = {c["name"]: c for c in doc["claims"]}
+    for name, axis in (("Table 2: RMSE x (calibration target)", 0), ("Table 2: RMSE y (calibration target)", 1),
+                       ("Table 2: RMSE z", 2)):
+        c = claims[name]
+        assert c["paper"] == sim_to_real.TABLE2[axis] and c["simulation"] == doc["rmse_m"][axis]
+        assert c["ratio"] == pytest.approx(c["simulation"] / c["paper"], rel=1e-12)
+        assert c["verdict"] == ("agrees" if abs(c["ratio"] - 1) <= 0.25 else "differs")
+    assert {c["role"] for c in doc["claims"] if "calibration target" in c["name"]} == {"calibration"}
 
 
 def test_the_plants_drag_parameter_reaches_the_model(quad_fmus, tmp_path):
