@@ -106,6 +106,18 @@ def _tables() -> tuple[dict, dict, tuple]:
     return ideal, defaults, effects
 
 
+#: Effects the chain leaves out, tried on top of the scenario as it stands: (label, the plant
+#: parameters changed). A thrust gain error k (the rotors give k T for the command T) is, for
+#: the translational dynamics (2), the plant mass m / k with the controller's m unchanged.
+#: The figure: a 3-cell LiPo (the AR.Drone 2.0's 11.1 V pack) sagging from 12.6 V (4.2 V per
+#: cell, full) to 12.3 V under load, with rotor thrust ~ V^2 at a fixed PWM duty:
+#: (12.3 / 12.6)^2 = 0.953, i.e. about 5 % less thrust than commanded (assumption, no
+#: measurement of the experiment's battery); +5 % is the same error of the other sign.
+EXTRA_CASES = (
+    ("all together, thrust 5 % below command (battery sag)", {"plant.m": 0.55 / 0.95}),
+    ("all together, thrust 5 % above command", {"plant.m": 0.55 / 1.05}),
+)
+
 #: the parameters a factor scales (the others of an effect's set keep their values)
 SCALED = ("rotors.t_motor", "plant.drag_x", "plant.drag_y", "plant.drag_z")
 
@@ -132,9 +144,16 @@ def _rows(path: Path, resolver, in_process: bool):
     cases = [("ideal chain (every effect off)", (), 1.0)]
     cases += [(f"{e[0]} alone", e[1], e[2] if len(e) > 2 else 1.0) for e in _tables()[2]]
     cases.append(("all together (the scenario)", None, 1.0))
+    cases += [(label, changes, 1.0) for label, changes in EXTRA_CASES]
     rows = []
     for label, keep, factor in cases:
-        sc = _with(load_scenario(path), keep, factor)
+        if isinstance(keep, dict):
+            sc = load_scenario(path)
+            for key, value in keep.items():
+                fmu, var = key.split(".", 1)
+                sc.fmus[fmu].parameters[var] = value
+        else:
+            sc = _with(load_scenario(path), keep, factor)
         res = run_scenario(sc, resolver=resolver, in_process=in_process, plots=False)
         m = res.metrics
         status = res.status.value if hasattr(res.status, "value") else str(res.status)
@@ -219,6 +238,22 @@ def _document(rows, sc_name: str, out: Path, figs: list[Path]) -> str:
     lines.append("| Table 2 (AR.Drone 2.0 experiment) | " + " | ".join(f"{x:.4f}" for x in TABLE2)
                  + " | — | none reported | measured |")
     lines.append("")
+    scenario_row = next((r for r in rows if r["label"].startswith("all together (the")), None)
+    claims = scenario_row["result"].claims if scenario_row and scenario_row["status"] == "completed" else []
+    if claims:
+        lines += ["## The paper's claims against the calibrated model", "",
+                  f"The scenario as it stands (`quadfmu run scenarios/{sc_name}.toml`): its `[[claims]]`, the",
+                  "paper's statements about the hardware, paper against simulation. The calibration targets were",
+                  "fitted (`quadfmu calibrate`); every other line is a prediction. Claims never decide the exit code.", "",
+                  "| claim | source | paper | simulation | ratio | verdict |", "|---|---|---|---|---|---|"]
+        for c in claims:
+            ratio = c.ratio if isinstance(c.ratio, float) else float("nan")
+            role = "calibrated on it: " if c.role == "calibration" else "prediction: "
+            def num(v, fmt="{:.4g}"):
+                return ", ".join(fmt.format(x) for x in v) if isinstance(v, list) else fmt.format(v)
+            lines.append(f"| {c.name} | {c.source} | {num(c.paper, '{:g}')} | {num(c.value)} | "
+                         f"{'—' if not math.isfinite(ratio) else f'{ratio:.3g}'} | {role}{c.verdict} |")
+        lines.append("")
     for f in figs:
         rel = os.path.relpath(f.resolve(), out.parent.resolve())
         lines.append(f"![{f.stem}]({Path(rel).as_posix()})")
