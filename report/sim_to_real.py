@@ -115,6 +115,8 @@ def _tables() -> tuple[dict, dict, tuple]:
 #: measurement of the experiment's battery); +5 % is the same error of the other sign.
 EXTRA_CASES = (
     ("all together, thrust 5 % below command (battery sag)", {"plant.m": 0.55 / 0.95}),
+    ("all together, thrust 3 % below command", {"plant.m": 0.55 / 0.97}),
+    ("all together, thrust 3 % above command", {"plant.m": 0.55 / 1.03}),
     ("all together, thrust 5 % above command", {"plant.m": 0.55 / 1.05}),
 )
 
