@@ -231,7 +231,7 @@ def format_summary(scenario: Scenario, out: RunResult | VariantsResult) -> str:
         if not out.criteria:
             for name, m in out.metrics.items():
                 lines.append(f"  {name} = {_fmt(m.value)}")
-        lines += _claims_table(out.claims, "  ")
+        lines += _claims_table(getattr(out, "claims", []), "  ")
         lines.append("PASSED" if out.passed else "FAILED")
         return "\n".join(lines)
 
@@ -265,7 +265,7 @@ def format_summary(scenario: Scenario, out: RunResult | VariantsResult) -> str:
         failed = [c for c in r.criteria if not c.passed]
         for line in _criteria_table(failed, f"  {name}: "):
             lines.append(line)
-        lines += _claims_table(r.claims, f"  {name}: ")
+        lines += _claims_table(getattr(r, "claims", []), f"  {name}: ")
     for c in out.comparisons:
         vals = ", ".join(f"{k} {_fmt(v)}" for k, v in c.against.items())
         lines.append(f"  {c.name}: {c.variant} {_fmt(c.value)} {c.op} {vals}  "
