@@ -288,10 +288,12 @@ def test_cli_resolves_model_names_through_the_builder(tmp_path, fx_fmus, fx_clas
 
 def test_the_command_line_lists_every_command_the_readme_documents():
     """The commands are listed explicitly in quadfmu.cli (a broken command module is an
-    import error, never a missing command), and they are the ones README.md's table names;
-    each parses its options."""
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    documented = set(re.findall(r"^\| `quadfmu ([a-z-]+)", readme, flags=re.M))
+    import error, never a missing command), and they are the ones the command tables of
+    README.md and the docs/ pages name (a row starting "| `quadfmu NAME"); each parses its
+    options."""
+    root = Path(__file__).resolve().parents[1]
+    text = "\n".join(p.read_text() for p in [root / "README.md", *sorted((root / "docs").glob("*.md"))])
+    documented = set(re.findall(r"^\| `quadfmu ([a-z-]+)", text, flags=re.M))
     assert documented == set(cli.COMMANDS)
     for name in cli.COMMANDS:
         with pytest.raises(SystemExit) as e:
