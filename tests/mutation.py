@@ -38,7 +38,7 @@ FLIGHT = ["tests/test_lemniscate.py::test_thrust_and_usat_bounds_hold_at_every_s
           "tests/test_lemniscate.py::test_tracking_error_decays_as_an_exact_model_implies",
           "tests/test_lemniscate.py::test_lemniscate_meets_every_criterion[in-process]"]
 SUITES = {
-    "position": ["tests/test_position_controller.py", "tests/test_lyapunov.py",
+    "position": ["tests/test_position_controller.py", "tests/test_remark2.py", "tests/test_lyapunov.py",
                  "tests/test_attitude_controller.py", *FLIGHT],
     "saturation": ["tests/test_position_controller.py", "tests/test_baselines.py", "tests/test_lyapunov.py",
                    *FLIGHT],
