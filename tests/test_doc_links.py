@@ -156,8 +156,8 @@ def test_quadfmu_sim_to_real_rewrites_only_the_generated_block_of_its_page(tmp_p
     before, after = page.split(s2r.BEGIN)[0], page.split(s2r.END)[1]
     assert new.startswith(before + s2r.BEGIN) and new.endswith(s2r.END + after)
     block = new[len(before):len(new) - len(after)]
-    assert "| ideal chain | 0.2500 | 0.5000 | 0.1250 | 1.0000 | completed |" in block
-    assert "| broken one | — | — | — | — | diverged: a \\| b |" in block
+    assert "| ideal chain | 0.2500 | 0.5000 | 0.1250 | 1.0000 | none | completed |" in block
+    assert "| broken one | — | — | — | — | none | diverged: a \\| b |" in block
     assert "![f](figures/f.png)" in block
     # a page without the markers (a new --out file) gets a page of its own, with the markers
     alone = s2r._document(rows, "ardrone-experiment", out, figs, "# something else\n")
