@@ -54,6 +54,7 @@ SLAVES = {
     "QuadRotors": "quadfmu_rotors.py",
     "QuadSensors": "quadfmu_sensors.py",
     "QuadWind": "quadfmu_wind.py",
+    "QuadSequencer": "quadfmu_sequencer.py",
 }
 
 #: the packages whose modules may run inside an FMU (tools such as this builder never do)

@@ -11,8 +11,9 @@ from ``quadfmu.plant`` or ``quadfmu.controllers``) in ``make_model``:
   ``step`` method (a plant or source, whose ``t`` and ``h`` arguments, when it has them,
   get the communication point and step); Real inputs are continuous, Integer/Boolean
   inputs discrete (set by events);
-* ``OUTPUTS``: Real, read by name from what ``compute`` returns, or from the model's
-  attributes after ``step``.
+* ``OUTPUTS``: read by name from what ``compute`` returns, or from the model's
+  attributes after ``step``; Real outputs are continuous, Integer/Boolean outputs
+  discrete (a source of the controllers' discrete inputs, such as the flight sequence).
 
 Every description carries the unit in square brackets and the frame. A slave adds no
 equation: only ports, parameters, state and status.
@@ -92,7 +93,8 @@ class QuadfmuSlave(Fmi2Slave):
             var = Fmi2Variability.continuous if port.type == "Real" else Fmi2Variability.discrete
             self._declare(port, Fmi2Causality.input, var, None)
         for port in self.OUTPUTS:
-            self._declare(port, Fmi2Causality.output, Fmi2Variability.continuous, Fmi2Initial.calculated)
+            var = Fmi2Variability.continuous if port.type == "Real" else Fmi2Variability.discrete
+            self._declare(port, Fmi2Causality.output, var, Fmi2Initial.calculated)
         self._fixed_vrs = frozenset(self.vr[n] for port in self.PARAMETERS for n in port.names)
         self._checked = {(op, t): None for op in ("get", "set") for t in _TYPES}
         self._fast = {}              # (op, type) -> the read or write of the checked list

@@ -84,9 +84,19 @@ class ModelInfo:
 # --------------------------------------------------------------------------- resolution
 
 
+#: the variable types the master connects and records each step (an Enumeration goes as an
+#: Integer); they travel in the master's float64 buffer, which holds every 32-bit integer
+#: exactly
+EXCHANGED = ("Real", "Integer", "Boolean", "Enumeration")
+
+
+def _kind(type_: str) -> str:
+    return "Integer" if type_ == "Enumeration" else type_
+
+
 @dataclass
 class Link:
-    """One resolved scalar Real connection."""
+    """One resolved scalar connection (Real, Integer or Boolean, the same at both ends)."""
     key: str                   # connections[i]
     src: Variable
     src_fmu: str
@@ -105,7 +115,8 @@ class ResolvedSystem:
     parameters: dict[str, list[tuple[Variable, Any]]]     # fmu -> typed start values
     events: list[tuple[int, float, list[tuple[str, Variable, Any]]]]   # (index, time, sets)
     recorded: list[str]            # "fmu.var" in buffer order (grouped by FMU)
-    record_vars: dict[str, list[Variable]]   # fmu -> Real variables read after each step
+    record_vars: dict[str, list[Variable]]   # fmu -> variables read after each step (Real first,
+                                             # then Integer, then Boolean)
     notes: list[str] = field(default_factory=list)   # [[agree]] entries whose values differ
 
 
@@ -198,10 +209,13 @@ def resolve_system(scenario: Scenario, infos: Mapping[str, ModelInfo],
                                     f"'{fmu}.{var.name}' is {article(var.causality)}{where}; "
                                     "connections go from an output to an input")
         for fmu, var, side in ((sf, sv, "from"), (tf, tv, "to")):
-            if var.type != "Real":
+            if var.type not in EXCHANGED:
                 raise ScenarioError(file, f"{key}.{side}",
-                                    f"'{fmu}.{var.name}' is {var.type}{where}; only Real variables can be "
-                                    "connected (set Integer/Boolean variables with parameters or events)")
+                                    f"'{fmu}.{var.name}' is {var.type}{where}; only Real, Integer and Boolean "
+                                    "variables can be connected (set Strings with parameters or events)")
+        if _kind(sv.type) != _kind(tv.type):
+            raise ScenarioError(file, key, f"'{sf}.{sv.name}' is {sv.type} and '{tf}.{tv.name}' is "
+                                           f"{tv.type}{where}; a connection joins two variables of one type")
         prev = into.get((tf, tv.name))
         if prev is not None:
             raise ScenarioError(file, f"{key}.to",
@@ -271,11 +285,12 @@ def resolve_system(scenario: Scenario, infos: Mapping[str, ModelInfo],
         fmu, var = split_signal(sig)
         info = infos[fmu]
         if wildcard and var == "*":
-            wanted[fmu].update(info.names("output", "Real"))
+            wanted[fmu].update(n for t in EXCHANGED for n in info.names("output", t))
             return
         v = lookup(key, fmu, var, None)
-        if v.type != "Real":
-            raise ScenarioError(file, key, f"'{sig}' is {v.type}{where}; only Real variables are recorded")
+        if v.type not in EXCHANGED:
+            raise ScenarioError(file, key, f"'{sig}' is {v.type}{where}; only Real, Integer and Boolean "
+                                           "variables are recorded")
         wanted[fmu].add(var)
 
     for j, s in enumerate(scenario.record):
@@ -293,7 +308,10 @@ def resolve_system(scenario: Scenario, infos: Mapping[str, ModelInfo],
     record_vars: dict[str, list[Variable]] = {}
     recorded: list[str] = []
     for name in fmus:
-        vs = sorted((infos[name].variables[v] for v in wanted[name]), key=lambda v: v.index)
+        # Real variables first, then Integer, then Boolean (each in model-description order),
+        # so that each type is one run of buffer columns
+        vs = sorted((infos[name].variables[v] for v in wanted[name]),
+                    key=lambda v: (EXCHANGED.index(v.type) if v.type != "Enumeration" else 1, v.index))
         record_vars[name] = vs
         recorded += [f"{name}.{v.name}" for v in vs]
 

@@ -212,6 +212,28 @@ def extract_fmu(path: Path) -> Path:
 # --------------------------------------------------------------------------- shared
 
 
+def _kind(type_: str) -> str:
+    """The FMI 2.0 call family of a variable type (an Enumeration is set as an Integer)."""
+    return "Integer" if type_ == "Enumeration" else type_
+
+
+def _chain(parts: list):
+    """One primitive that calls ``parts`` in turn and stops at the first failure (None
+    when there is nothing to call)."""
+    if not parts:
+        return None
+    if len(parts) == 1:
+        return parts[0]
+
+    def chained(t: float | None) -> int:
+        for f in parts:
+            st = f(t)
+            if st > 1:
+                return st
+        return 0
+    return chained
+
+
 class _UnitBase:
     """State and the composition of the stepping callables shared by both kinds."""
 
@@ -241,6 +263,26 @@ class _UnitBase:
         self._note_status(status)
         self.failure = UnitError(self.name, call, status, self.log.explain(self._mark, status), t)
         return status
+
+    @staticmethod
+    def _split(in_vars: Sequence[Variable], in_src: Sequence[int], out_vars: Sequence[Variable],
+               out_start: int):
+        """The bound signals by type: (Real inputs, their sources), the number of Real
+        outputs (the first ``out_vars``: the resolver puts Real variables first), and per
+        discrete type ("Integer", "Boolean") its inputs as (variables, buffer columns)
+        and its outputs as (variables, buffer columns)."""
+        real_in = [(v, c) for v, c in zip(in_vars, in_src) if v.type == "Real"]
+        n_real_out = sum(1 for v in out_vars if v.type == "Real")
+        if any(v.type != "Real" for v in out_vars[:n_real_out]):
+            raise ValueError("bind: the Real outputs must come first")
+        discrete = {}
+        for kind in ("Integer", "Boolean"):
+            ins = [(v, c) for v, c in zip(in_vars, in_src) if _kind(v.type) == kind]
+            outs = [(v, out_start + i) for i, v in enumerate(out_vars) if _kind(v.type) == kind]
+            if ins or outs:
+                discrete[kind] = ([v for v, _ in ins], [c for _, c in ins], [v for v, _ in outs],
+                                  [c for _, c in outs])
+        return ([v for v, _ in real_in], [c for _, c in real_in]), n_real_out, discrete
 
     @staticmethod
     def _layout(buf: np.ndarray, in_vars: Sequence[Variable], in_src: Sequence[int]):
@@ -357,7 +399,8 @@ class FmuUnit(_UnitBase):
         if worst >= ERROR:
             raise UnitError(self.name, "fmi2Instantiate", worst, log.explain(mark, worst), logged=True)
         self._fn = functions(fmu.dll, ["fmi2SetReal", "fmi2GetReal", "fmi2SetInteger", "fmi2SetBoolean",
-                                       "fmi2SetString", "fmi2DoStep", "fmi2SetupExperiment",
+                                       "fmi2SetString", "fmi2GetInteger", "fmi2GetBoolean",
+                                       "fmi2DoStep", "fmi2SetupExperiment",
                                        "fmi2EnterInitializationMode", "fmi2ExitInitializationMode",
                                        "fmi2Terminate", "fmi2Reset"])
 
@@ -429,8 +472,10 @@ class FmuUnit(_UnitBase):
         """
         comp = self._comp
         setr, getr, dostep = self._fn["fmi2SetReal"], self._fn["fmi2GetReal"], self._fn["fmi2DoStep"]
+        (in_vars, in_src), n_out, discrete = self._split(in_vars, in_src, out_vars, out_start)
+        out_vars = out_vars[:n_out]
         in_vars, src, contiguous = self._layout(buf, in_vars, in_src)
-        n_in, n_out = len(in_vars), len(out_vars)
+        n_in = len(in_vars)
         in_vr = (ctypes.c_uint * max(n_in, 1))(*[v.vr for v in in_vars])
         out_vr = (ctypes.c_uint * max(n_out, 1))(*[v.vr for v in out_vars])
         in_np = None
@@ -462,8 +507,11 @@ class FmuUnit(_UnitBase):
 
         self._keep = (in_vr, out_vr, src, in_np, buf)
         self.has_inputs = n_in > 0
+        if discrete:
+            set_in, get_out = self._with_discrete(buf, discrete, set_in, get_out)
+            self.has_inputs = set_in is not None
         self._compose(set_in, do_step, get_out)
-        if n_in and n_out:
+        if n_in and n_out and not discrete:
             # the Gauss-Seidel step of a unit with inputs and outputs, in one function: the
             # 100 Hz path's most frequent call (the same calls as the composition above)
             unit, entries = self, self.log.entries
@@ -481,6 +529,48 @@ class FmuUnit(_UnitBase):
                 st = getr(comp, out_vr, n_out, out_c)
                 return fail("fmi2GetReal", st, t + h) if st > 1 else 0
             self.set_and_step = set_and_step
+
+    def _with_discrete(self, buf: np.ndarray, discrete: dict, set_real, get_real):
+        """The set and get primitives extended with the Integer and Boolean signals: each
+        type's inputs go from the buffer (float64, exact for 32-bit integers) through an
+        int array to fmi2SetInteger / fmi2SetBoolean, its outputs from fmi2GetInteger /
+        fmi2GetBoolean back into the buffer."""
+        comp, fail = self._comp, self._fail
+        sets, gets = [set_real] if set_real else [], [get_real] if get_real else []
+        keep = []
+        for kind, (in_vars, in_cols, out_vars, out_cols) in discrete.items():
+            if in_vars:
+                fn, call = self._fn[f"fmi2Set{kind}"], f"fmi2Set{kind}"
+                n = len(in_vars)
+                vr = (ctypes.c_uint * n)(*[v.vr for v in in_vars])
+                cols = np.array(in_cols, dtype=np.intp)
+                vals = np.zeros(n, dtype=np.intc)
+                c_vals = (ctypes.c_int * n).from_buffer(vals)
+                keep.append((vr, cols, vals))
+
+                def set_kind(t, fn=fn, call=call, n=n, vr=vr, cols=cols, vals=vals, c_vals=c_vals):
+                    vals[:] = buf[cols]
+                    st = fn(comp, vr, n, c_vals)
+                    return fail(call, st, t) if st > 1 else 0
+                sets.append(set_kind)
+            if out_vars:
+                fn, call = self._fn[f"fmi2Get{kind}"], f"fmi2Get{kind}"
+                n = len(out_vars)
+                vr = (ctypes.c_uint * n)(*[v.vr for v in out_vars])
+                cols = np.array(out_cols, dtype=np.intp)
+                vals = np.zeros(n, dtype=np.intc)
+                c_vals = (ctypes.c_int * n).from_buffer(vals)
+                keep.append((vr, cols, vals))
+
+                def get_kind(t, fn=fn, call=call, n=n, vr=vr, cols=cols, vals=vals, c_vals=c_vals):
+                    st = fn(comp, vr, n, c_vals)
+                    if st > 1:
+                        return fail(call, st, t)
+                    buf[cols] = vals
+                    return 0
+                gets.append(get_kind)
+        self._keep_discrete = keep
+        return _chain(sets), _chain(gets)
 
     # -- teardown ---------------------------------------------------------------
 
@@ -612,8 +702,10 @@ class InProcessUnit(_UnitBase):
         slave = self.slave
         set_real, get_real, do_step_ = slave.set_real, slave.get_real, slave.do_step
         q = slave.log_queue
+        (in_vars, in_src), n_out, discrete = self._split(in_vars, in_src, out_vars, out_start)
+        out_vars = out_vars[:n_out]
         in_vars, src, contiguous = self._layout(buf, in_vars, in_src)
-        n_in, n_out = len(in_vars), len(out_vars)
+        n_in = len(in_vars)
         in_vr = [v.vr for v in in_vars]
         out_vr = [v.vr for v in out_vars]
         o0, o1 = out_start, out_start + n_out
@@ -658,7 +750,37 @@ class InProcessUnit(_UnitBase):
                 unit._drain()
             return 0
 
-        self.has_inputs = n_in > 0
+        sets, gets = [set_in] if set_in else [], [get_out] if get_out else []
+        for kind, (d_in, d_in_cols, d_out, d_out_cols) in discrete.items():
+            setter = slave.set_integer if kind == "Integer" else slave.set_boolean
+            getter = slave.get_integer if kind == "Integer" else slave.get_boolean
+            conv = int if kind == "Integer" else bool
+            if d_in:
+                vrs, cols = [v.vr for v in d_in], np.array(d_in_cols, dtype=np.intp)
+
+                def set_kind(t, setter=setter, conv=conv, vrs=vrs, cols=cols, call=f"fmi2Set{kind}"):
+                    try:
+                        setter(vrs, [conv(x) for x in buf[cols].tolist()])
+                    except Exception as e:
+                        return fail_exc(call, e, t)
+                    if q:
+                        unit._drain()
+                    return 0
+                sets.append(set_kind)
+            if d_out:
+                vrs, cols = [v.vr for v in d_out], np.array(d_out_cols, dtype=np.intp)
+
+                def get_kind(t, getter=getter, vrs=vrs, cols=cols, call=f"fmi2Get{kind}"):
+                    try:
+                        buf[cols] = getter(vrs)
+                    except Exception as e:
+                        return fail_exc(call, e, t)
+                    if q:
+                        unit._drain()
+                    return 0
+                gets.append(get_kind)
+        set_in, get_out = _chain(sets), _chain(gets)
+        self.has_inputs = set_in is not None
         self._compose(set_in, do_step, get_out)
 
     def terminate(self) -> None:

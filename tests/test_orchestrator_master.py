@@ -171,7 +171,8 @@ def test_bad_events_are_refused(fx_fmus, sets, needle):
     (("src.y", "g.y"), "connections[0].to: 'g.y' is an output"),
     (("g.u", "src.y"), "connections[0].from: 'g.u' is an input; connections go from an output"),
     (("g.w", "src.y"), "connections[0].from: unknown variable 'g.w' (FMU 'g' has outputs: y)"),
-    (("src.count", "g.u"), "connections[0].from: 'src.count' is Integer"),
+    (("src.count", "g.u"), "connections[0]: 'src.count' is Integer and 'g.u' is Real; a connection "
+                           "joins two variables of one type"),
     (("src.yy", "g.u"), "connections[0].from: unknown variable 'src.yy' (did you mean 'y'?)"),
 ])
 def test_bad_connections_are_refused(fx_fmus, conn, needle):

@@ -1,0 +1,45 @@
+"""FMU adapter of the flight sequence (quadfmu.controllers.sequence): the timed switches of
+the position controller's ``mode`` and the attitude controller's ``enable`` as parameters,
+the two commands as outputs."""
+from quadfmu.controllers.position import MODE_ACTIVE
+from quadfmu.controllers.sequence import SLOT_TIME, SLOTS, FlightSequence
+from quadfmu.fmus.ports import Port, scalar
+from quadfmu.fmus.slave import QuadfmuSlave
+
+
+def _channel(name: str, type_: str, initial, default, meaning: str) -> tuple:
+    return (
+        scalar(f"{name}0", type_, initial, f"{name} before the first switch: {meaning} [-]"),
+        scalar(f"{name}_count", "Integer", 0, f"number of {name} switches used, 0 .. {SLOTS}; "
+                                              "0: the value stays " + f"{name}0 [-]"),
+        Port(f"{name}_t", "Real",
+             tuple((f"{name}_t_{k}", SLOT_TIME, f"time of {name} switch {k}, strictly increasing over "
+                    f"the switches used; it shows at the first communication point >= it - h/1000 [s]")
+                   for k in range(1, SLOTS + 1)), "vector"),
+        Port(f"{name}_values", type_,
+             tuple((f"{name}_{k}", default, f"{name} from switch {k} on [-]") for k in range(1, SLOTS + 1)),
+             "vector"),
+    )
+
+
+MODE_MEANING = "0 idle (T = 0), 1 take-off (T = m (g + a_takeoff), level), 2 position control"
+
+
+class QuadSequencer(QuadfmuSlave):
+    DESCRIPTION = ("Flight sequence: the timed switches of the position controller's mode and the "
+                   "attitude controller's enable (arming, take-off, position control), given as "
+                   f"parameters (up to {SLOTS} switches each); with none it holds its initial values.")
+    FEEDTHROUGH = False
+    PARAMETERS = (_channel("mode", "Integer", MODE_ACTIVE, MODE_ACTIVE, MODE_MEANING)
+                  + _channel("enable", "Boolean", True, True, "attitude controller active"))
+    OUTPUTS = (
+        scalar("mode", "Integer", MODE_ACTIVE, f"mode for the position controller: {MODE_MEANING} [-]"),
+        scalar("enable", "Boolean", True, "enable for the attitude controller: controller active [-]"),
+    )
+
+    def make_model(self, P):
+        return FlightSequence(**P)
+
+    def start(self):
+        self.model.reset(self.time)
+        self._publish(self.model)
