@@ -2,7 +2,9 @@
 fmpy ships, loads the FMUs with dlopen as Simulink or OpenModelica do, in a clean
 environment (``env -i PATH=/usr/bin:/bin``: no LD_PRELOAD, PYTHONHOME or PYTHONPATH).
 
-It must reproduce our orchestrator (fmpy) bit for bit over the whole lemniscate, run every
+It has no event logic: the lemniscate's arming and mode switches come from the sequencer
+FMU, whose Integer and Boolean outputs it connects like the Real ones. It must reproduce
+our orchestrator (fmpy) bit for bit over the whole lemniscate, run every
 FMU alone and all seven in one process, and exit normally with code 0 every time: the host
 frees its instances, unloads the libraries and returns from main (an abort at exit, 134,
 is a crash even after a complete run). The FMUs' loader is what makes the clean
@@ -131,8 +133,8 @@ def test_each_fmu_alone_exits_0_every_time(host, loaded_fmus, name, tmp_path):
 
 
 def test_all_seven_fmus_in_one_process_exit_0_every_time(host, loaded_fmus, fmpy_runs, tmp_path):
-    """The lemniscate's four FMUs plus the three baseline position controllers, which get the
-    same inputs and events as ours, for 15 s, five times: exit 0; the lemniscate's signals are
+    """The lemniscate's five FMUs plus the three baseline position controllers, which get the
+    same inputs as ours (the sequencer's mode included), for 15 s, five times: exit 0; the lemniscate's signals are
     fmpy's bit for bit, and each baseline computes the same position error e_p from the same
     inputs as ours."""
     followers = {n: loaded_fmus[n] for n in BASELINES}

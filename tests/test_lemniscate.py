@@ -141,15 +141,15 @@ def test_physically_invalid_parameters_are_refused_by_name(tmp_path, fmu, parame
 
 
 def test_a_diverging_run_stops_says_when_and_keeps_its_results(tmp_path):
-    """Without the position controller taking over (no event at 6 s), the open-loop climb
-    leaves a 3 m guard."""
+    """Without the position controller taking over (no mode switch at 6 s: the sequencer
+    keeps only its first switch, to the take-off at 4.5 s), the open-loop climb leaves a
+    3 m guard."""
     scenario = _extending(tmp_path, textwrap.dedent("""
         [abort]
         max_abs = 3.0
 
-        [[events]]
-        time = 4.5
-        set = { "position.mode" = 1, "attitude.enable" = true }
+        [fmus.sequencer]
+        parameters = { mode_count = 1, mode_t_2 = 0.0 }
         """))
     r = _cli("run", str(scenario), "--out", str(tmp_path / "out"))
     assert r.returncode == 1

@@ -2,9 +2,10 @@
 
 The plan lists, in the host's terms (FMU numbers and value references), what the
 quadfmu orchestrator would do with the scenario: FMUs and their extracted folders,
-start values, recorded signals (the buffer columns), connections as input <- column,
-events by communication step, the stepping and initialization orders, the time grid
-and the algorithm.
+start values, recorded signals (the buffer columns) and connections as input <- column,
+each with its type (Real, Integer or Boolean), the stepping and initialization orders,
+the time grid and the algorithm. The host has no events: a scenario it flies gives its
+timed sequence by an FMU (the sequencer), so a scenario with ``[[events]]`` is refused.
 """
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ from pathlib import Path
 from urllib.parse import quote
 
 _TYPE = {"Real": "R", "Integer": "I", "Enumeration": "I", "Boolean": "B", "String": "S"}
+#: the types the host connects and records
+_SIGNAL = ("Real", "Integer", "Enumeration", "Boolean")
 
 
 def _enc(text: str) -> str:
@@ -41,20 +44,20 @@ def _unzip(path: Path, unzip_root: Path, dirs: dict) -> Path:
 
 def write_single_plan(fmu: Path, plan_file: Path, unzip_root: Path, n_steps: int,
                       step_size: float = 0.01) -> list[str]:
-    """The plan of one FMU on its own: start values, every Real output recorded, no
-    connections. Returns the recorded names."""
+    """The plan of one FMU on its own: start values, every Real, Integer and Boolean
+    output recorded, no connections. Returns the recorded names."""
     from fmpy import read_model_description
 
     md = read_model_description(str(fmu), validate=False)
     d = _unzip(fmu, unzip_root, {})
     ident = md.coSimulation.modelIdentifier
-    lines = ["quadfmu-c-host-plan 1", f"step_size {step_size!r}", "start_time 0.0",
+    lines = ["quadfmu-c-host-plan 2", f"step_size {step_size!r}", "start_time 0.0",
              f"stop_time {n_steps * step_size!r}", f"n_steps {n_steps}", "algorithm gauss-seidel",
              f"fmu 0 {_enc(ident)} {_enc(ident)} {_enc(md.guid)} {_enc(d)}"]
     names = []
     for v in md.modelVariables:
-        if v.causality == "output" and v.type == "Real":
-            lines.append(f"record 0 {v.valueReference} {_enc(v.name)}")
+        if v.causality == "output" and v.type in _SIGNAL:
+            lines.append(f"record 0 {_TYPE[v.type]} {v.valueReference} {_enc(v.name)}")
             names.append(v.name)
     lines += ["order 0", "init_order 0"]
     Path(plan_file).write_text("\n".join(lines) + "\n")
@@ -66,9 +69,9 @@ def write_plan(scenario, resolver, algorithm: str, plan_file: Path, unzip_root: 
                follow: str = "position") -> list[str]:
     """Write the plan; returns the recorded signal names (the CSV columns after time).
 
-    ``followers`` (label -> .fmu path) adds FMUs that get the parameters, connected inputs
-    and events of the instance ``follow`` by variable name, stepped right after it, with
-    every Real output recorded; they feed nothing back."""
+    ``followers`` (label -> .fmu path) adds FMUs that get the parameters and connected
+    inputs of the instance ``follow`` by variable name, stepped right after it, with every
+    Real output recorded; they feed nothing back."""
     import dataclasses
 
     from quadfmu.orchestrator import load_scenario, prepare_system
@@ -77,11 +80,14 @@ def write_plan(scenario, resolver, algorithm: str, plan_file: Path, unzip_root: 
     if n_steps is not None:
         sc = dataclasses.replace(sc, stop_time=sc.start_time + n_steps * sc.step_size)
     refs, system, plan = prepare_system(sc, resolver, algorithm=algorithm)
+    if plan.events:
+        raise ValueError(f"{scenario}: the C host has no events; give the timed sequence by an FMU "
+                         "(QuadSequencer)")
     names = list(system.fmus)
     index = {n: i for i, n in enumerate(names)}
     unzip_root = Path(unzip_root)
     dirs: dict[Path, Path] = {}
-    lines = ["quadfmu-c-host-plan 1",
+    lines = ["quadfmu-c-host-plan 2",
              f"step_size {sc.step_size!r}", f"start_time {sc.start_time!r}",
              f"stop_time {sc.start_time + plan.n_steps * sc.step_size!r}", f"n_steps {plan.n_steps}",
              f"algorithm {algorithm}"]
@@ -97,12 +103,10 @@ def write_plan(scenario, resolver, algorithm: str, plan_file: Path, unzip_root: 
     for name in names:
         for var in system.record_vars[name]:
             col[f"{name}.{var.name}"] = len(col)
-            lines.append(f"record {index[name]} {var.vr} {_enc(f'{name}.{var.name}')}")
+            lines.append(f"record {index[name]} {_TYPE[var.type]} {var.vr} {_enc(f'{name}.{var.name}')}")
     for link in system.links:
-        lines.append(f"link {index[link.dst_fmu]} {link.dst.vr} {col[f'{link.src_fmu}.{link.src.name}']}")
-    for k, fmu, pairs in plan.events:
-        for var, value in pairs:
-            lines.append(f"event {k} {index[fmu]} {_TYPE[var.type]} {var.vr} {_value(var.type, value)}")
+        lines.append(f"link {index[link.dst_fmu]} {_TYPE[link.dst.type]} {link.dst.vr} "
+                     f"{col[f'{link.src_fmu}.{link.src.name}']}")
     recorded = list(system.recorded)
     extra = []
     if followers:
@@ -123,18 +127,12 @@ def write_plan(scenario, resolver, algorithm: str, plan_file: Path, unzip_root: 
             for v in md.modelVariables:
                 if v.causality == "output" and v.type == "Real":
                     col[f"{label}.{v.name}"] = len(col)
-                    lines.append(f"record {i} {v.valueReference} {_enc(f'{label}.{v.name}')}")
+                    lines.append(f"record {i} R {v.valueReference} {_enc(f'{label}.{v.name}')}")
                     recorded.append(f"{label}.{v.name}")
             for link in system.links:
                 if link.dst_fmu == follow and link.dst.name in variables:
-                    lines.append(f"link {i} {variables[link.dst.name].valueReference} "
+                    lines.append(f"link {i} {_TYPE[link.dst.type]} {variables[link.dst.name].valueReference} "
                                  f"{col[f'{link.src_fmu}.{link.src.name}']}")
-            for k, fmu, pairs in plan.events:
-                if fmu == follow:
-                    for var, value in pairs:
-                        if var.name in variables:
-                            lines.append(f"event {k} {i} {_TYPE[var.type]} {variables[var.name].valueReference} "
-                                         f"{_value(var.type, value)}")
     def with_followers(order):
         # the followers step right after the instance they follow, so they see its inputs
         out = []
@@ -146,9 +144,5 @@ def write_plan(scenario, resolver, algorithm: str, plan_file: Path, unzip_root: 
 
     lines.append("order " + with_followers(plan.order))
     lines.append("init_order " + with_followers(plan.init_order))
-    # events must be in step order for the host
-    head = [l for l in lines if not l.startswith(("event ", "order ", "init_order "))]
-    events = sorted((l for l in lines if l.startswith("event ")), key=lambda l: int(l.split()[1]))
-    tail = [l for l in lines if l.startswith(("order ", "init_order "))]
-    Path(plan_file).write_text("\n".join(head + events + tail) + "\n")
+    Path(plan_file).write_text("\n".join(lines) + "\n")
     return recorded

@@ -2,20 +2,21 @@
  * A minimal FMI 2.0 co-simulation host in C: it loads each FMU's shared library with
  * dlopen and drives it through fmi2Instantiate and the rest, as Simulink or
  * OpenModelica do. It knows nothing about the models: a plan file says which FMUs,
- * start values, connections, events, signals and time grid to use.
+ * start values, connections, signals and time grid to use. It has no event logic: a
+ * timed sequence (arming, take-off, position control) comes from an FMU, the
+ * sequencer, whose Integer and Boolean outputs are connected like any signal.
  *
  *     fmi_host PLAN OUT.csv
  *
  * Plan (one record per line, fields separated by blanks, strings percent-encoded):
  *
- *     quadfmu-c-host-plan 1
+ *     quadfmu-c-host-plan 2
  *     step_size H | start_time T0 | stop_time T1 | n_steps N
  *     algorithm jacobi|gauss-seidel
  *     fmu I NAME MODEL_IDENTIFIER GUID UNZIPDIR           (I = 0, 1, ... in order)
  *     param I R|I|B|S VR VALUE                            (start values, in order)
- *     record I VR NAME                                    (one column of the buffer each)
- *     link I VR COLUMN                                    (input VR of FMU I <- column)
- *     event K I R|I|B|S VR VALUE                          (set before the step from t_K)
+ *     record I R|I|B VR NAME                              (one column of the buffer each)
+ *     link I R|I|B VR COLUMN                              (input VR of FMU I <- column)
  *     order I ...                                         (Gauss-Seidel stepping order)
  *     init_order I ...                                    (initialization exchange order)
  *
@@ -23,9 +24,11 @@
  * values, enterInitializationMode; read the outputs of every FMU in init_order; then
  * in init_order set each FMU's connected inputs and read its outputs again;
  * exitInitializationMode, read all outputs: row 0 at t0. Step k (t = t0 + k h):
- * events of step k; Jacobi: set every FMU's inputs from the buffer, then doStep each
- * FMU and read its outputs; Gauss-Seidel: per FMU in `order`, set inputs, doStep,
- * read outputs. The buffer after step k is row k + 1.
+ * Jacobi: set every FMU's inputs from the buffer, then doStep each FMU and read its
+ * outputs; Gauss-Seidel: per FMU in `order`, set inputs, doStep, read outputs. The
+ * buffer after step k is row k + 1. The buffer holds doubles: an Integer or Boolean
+ * signal is stored as its value (exact), set with fmi2SetInteger / fmi2SetBoolean and
+ * read with fmi2GetInteger / fmi2GetBoolean.
  *
  * A call returning fmi2Discard, fmi2Error or fmi2Fatal stops the run (exit code 3).
  * After fmi2Fatal nothing else is called on any instance of that FMU, not even
@@ -49,6 +52,17 @@
 #define MAX_FMUS 64
 #define LINE_MAX_LEN 65536
 
+/* the connected inputs or the recorded outputs of one type of one FMU */
+typedef struct {
+    int n, cap;
+    fmi2ValueReference *vr;
+    int *col;
+    double *real;
+    int *integer;          /* fmi2Integer and fmi2Boolean are both int */
+} Ports;
+
+enum { REAL, INTEGER, BOOLEAN, N_TYPES };
+
 typedef struct {
     char *name, *ident, *guid, *unzipdir;
     void *lib;
@@ -65,20 +79,14 @@ typedef struct {
     fmi2SetBooleanTYPE *setBoolean;
     fmi2SetStringTYPE *setString;
     fmi2GetRealTYPE *getReal;
+    fmi2GetIntegerTYPE *getInteger;
+    fmi2GetBooleanTYPE *getBoolean;
     fmi2DoStepTYPE *doStep;
-    /* connected inputs and recorded outputs */
-    int n_in, cap_in;
-    fmi2ValueReference *in_vr;
-    int *in_col;
-    double *in_val;
-    int n_out, cap_out;
-    fmi2ValueReference *out_vr;
-    int *out_col;
-    double *out_val;
+    Ports in[N_TYPES], out[N_TYPES];   /* connected inputs, recorded outputs, per type */
 } Fmu;
 
 typedef struct {
-    int k, fmu;
+    int fmu;
     char type;
     fmi2ValueReference vr;
     char *value;
@@ -86,8 +94,8 @@ typedef struct {
 
 static Fmu fmus[MAX_FMUS];
 static int n_fmus = 0;
-static Setting *params = NULL, *events = NULL;
-static int n_params = 0, n_events = 0;
+static Setting *params = NULL;
+static int n_params = 0;
 static char **col_names = NULL;
 static int n_cols = 0;
 static int order[MAX_FMUS], n_order = 0, init_order[MAX_FMUS], n_init_order = 0;
@@ -170,6 +178,8 @@ static int load(Fmu *f) {
     f->setBoolean = (fmi2SetBooleanTYPE *)sym(f, "fmi2SetBoolean");
     f->setString = (fmi2SetStringTYPE *)sym(f, "fmi2SetString");
     f->getReal = (fmi2GetRealTYPE *)sym(f, "fmi2GetReal");
+    f->getInteger = (fmi2GetIntegerTYPE *)sym(f, "fmi2GetInteger");
+    f->getBoolean = (fmi2GetBooleanTYPE *)sym(f, "fmi2GetBoolean");
     f->doStep = (fmi2DoStepTYPE *)sym(f, "fmi2DoStep");
     return 1;
 }
@@ -220,15 +230,40 @@ static fmi2Status set_value(Fmu *f, char type, fmi2ValueReference vr, const char
 }
 
 static int set_inputs(Fmu *f, const double *buf, double t) {
-    if (f->n_in == 0) return 1;
-    for (int i = 0; i < f->n_in; i++) f->in_val[i] = buf[f->in_col[i]];
-    return ok(f, f->setReal(f->c, f->in_vr, (size_t)f->n_in, f->in_val), "fmi2SetReal", t);
+    Ports *p = &f->in[REAL];
+    if (p->n) {
+        for (int i = 0; i < p->n; i++) p->real[i] = buf[p->col[i]];
+        if (!ok(f, f->setReal(f->c, p->vr, (size_t)p->n, p->real), "fmi2SetReal", t)) return 0;
+    }
+    p = &f->in[INTEGER];
+    if (p->n) {
+        for (int i = 0; i < p->n; i++) p->integer[i] = (int)buf[p->col[i]];
+        if (!ok(f, f->setInteger(f->c, p->vr, (size_t)p->n, p->integer), "fmi2SetInteger", t)) return 0;
+    }
+    p = &f->in[BOOLEAN];
+    if (p->n) {
+        for (int i = 0; i < p->n; i++) p->integer[i] = buf[p->col[i]] != 0.0 ? fmi2True : fmi2False;
+        if (!ok(f, f->setBoolean(f->c, p->vr, (size_t)p->n, p->integer), "fmi2SetBoolean", t)) return 0;
+    }
+    return 1;
 }
 
 static int read_outputs(Fmu *f, double *buf, double t) {
-    if (f->n_out == 0) return 1;
-    if (!ok(f, f->getReal(f->c, f->out_vr, (size_t)f->n_out, f->out_val), "fmi2GetReal", t)) return 0;
-    for (int i = 0; i < f->n_out; i++) buf[f->out_col[i]] = f->out_val[i];
+    Ports *p = &f->out[REAL];
+    if (p->n) {
+        if (!ok(f, f->getReal(f->c, p->vr, (size_t)p->n, p->real), "fmi2GetReal", t)) return 0;
+        for (int i = 0; i < p->n; i++) buf[p->col[i]] = p->real[i];
+    }
+    p = &f->out[INTEGER];
+    if (p->n) {
+        if (!ok(f, f->getInteger(f->c, p->vr, (size_t)p->n, p->integer), "fmi2GetInteger", t)) return 0;
+        for (int i = 0; i < p->n; i++) buf[p->col[i]] = (double)p->integer[i];
+    }
+    p = &f->out[BOOLEAN];
+    if (p->n) {
+        if (!ok(f, f->getBoolean(f->c, p->vr, (size_t)p->n, p->integer), "fmi2GetBoolean", t)) return 0;
+        for (int i = 0; i < p->n; i++) buf[p->col[i]] = p->integer[i] ? 1.0 : 0.0;
+    }
     return 1;
 }
 
@@ -238,6 +273,26 @@ static int do_step(Fmu *f, double *buf, double t, double h) {
 }
 
 /* ------------------------------------------------------------------ plan */
+
+static int type_index(const char *t, int lineno) {
+    if (!strcmp(t, "R")) return REAL;
+    if (!strcmp(t, "I")) return INTEGER;
+    if (!strcmp(t, "B")) return BOOLEAN;
+    die("plan line %d: a signal's type must be R, I or B, got %s", lineno, t);
+    return -1;
+}
+
+static void add_port(Ports *p, fmi2ValueReference vr, int col) {
+    if (p->n == p->cap) {
+        p->cap = p->cap ? 2 * p->cap : 16;
+        p->vr = xrealloc(p->vr, sizeof(fmi2ValueReference) * (size_t)p->cap);
+        p->col = xrealloc(p->col, sizeof(int) * (size_t)p->cap);
+        p->real = xrealloc(p->real, sizeof(double) * (size_t)p->cap);
+        p->integer = xrealloc(p->integer, sizeof(int) * (size_t)p->cap);
+    }
+    p->vr[p->n] = vr;
+    p->col[p->n++] = col;
+}
 
 static void read_plan(const char *file) {
     FILE *fp = fopen(file, "r");
@@ -252,7 +307,7 @@ static void read_plan(const char *file) {
         if (nt == 0 || tok[0][0] == '#') continue;
         const char *k = tok[0];
         if (!strcmp(k, "quadfmu-c-host-plan")) {
-            if (nt < 2 || strcmp(tok[1], "1")) die("plan line %d: unsupported plan version", lineno);
+            if (nt < 2 || strcmp(tok[1], "2")) die("plan line %d: unsupported plan version", lineno);
         } else if (!strcmp(k, "step_size") && nt == 2) {
             step_size = strtod(tok[1], NULL);
         } else if (!strcmp(k, "start_time") && nt == 2) {
@@ -274,48 +329,27 @@ static void read_plan(const char *file) {
             f->ident = decode(tok[3]);
             f->guid = decode(tok[4]);
             f->unzipdir = decode(tok[5]);
-        } else if ((!strcmp(k, "param") && nt == 5) || (!strcmp(k, "event") && nt == 6)) {
-            int ev = k[0] == 'e', o = ev ? 1 : 0;
+        } else if (!strcmp(k, "param") && nt == 5) {
             Setting s;
-            s.k = ev ? atoi(tok[1]) : 0;
-            s.fmu = atoi(tok[1 + o]);
-            s.type = tok[2 + o][0];
-            s.vr = (fmi2ValueReference)strtoul(tok[3 + o], NULL, 10);
-            s.value = decode(tok[4 + o]);
+            s.fmu = atoi(tok[1]);
+            s.type = tok[2][0];
+            s.vr = (fmi2ValueReference)strtoul(tok[3], NULL, 10);
+            s.value = decode(tok[4]);
             if (s.fmu < 0 || s.fmu >= n_fmus) die("plan line %d: unknown FMU %d", lineno, s.fmu);
-            if (ev) {
-                events = xrealloc(events, sizeof(Setting) * (size_t)(n_events + 1));
-                events[n_events++] = s;
-            } else {
-                params = xrealloc(params, sizeof(Setting) * (size_t)(n_params + 1));
-                params[n_params++] = s;
-            }
-        } else if (!strcmp(k, "record") && nt == 4) {
+            params = xrealloc(params, sizeof(Setting) * (size_t)(n_params + 1));
+            params[n_params++] = s;
+        } else if (!strcmp(k, "record") && nt == 5) {
             int i = atoi(tok[1]);
             if (i < 0 || i >= n_fmus) die("plan line %d: unknown FMU %d", lineno, i);
-            Fmu *f = &fmus[i];
-            if (f->n_out == f->cap_out) {
-                f->cap_out = f->cap_out ? 2 * f->cap_out : 16;
-                f->out_vr = xrealloc(f->out_vr, sizeof(fmi2ValueReference) * (size_t)f->cap_out);
-                f->out_col = xrealloc(f->out_col, sizeof(int) * (size_t)f->cap_out);
-                f->out_val = xrealloc(f->out_val, sizeof(double) * (size_t)f->cap_out);
-            }
-            f->out_vr[f->n_out] = (fmi2ValueReference)strtoul(tok[2], NULL, 10);
-            f->out_col[f->n_out++] = n_cols;
+            add_port(&fmus[i].out[type_index(tok[2], lineno)], (fmi2ValueReference)strtoul(tok[3], NULL, 10),
+                     n_cols);
             col_names = xrealloc(col_names, sizeof(char *) * (size_t)(n_cols + 1));
-            col_names[n_cols++] = decode(tok[3]);
-        } else if (!strcmp(k, "link") && nt == 4) {
+            col_names[n_cols++] = decode(tok[4]);
+        } else if (!strcmp(k, "link") && nt == 5) {
             int i = atoi(tok[1]);
             if (i < 0 || i >= n_fmus) die("plan line %d: unknown FMU %d", lineno, i);
-            Fmu *f = &fmus[i];
-            if (f->n_in == f->cap_in) {
-                f->cap_in = f->cap_in ? 2 * f->cap_in : 16;
-                f->in_vr = xrealloc(f->in_vr, sizeof(fmi2ValueReference) * (size_t)f->cap_in);
-                f->in_col = xrealloc(f->in_col, sizeof(int) * (size_t)f->cap_in);
-                f->in_val = xrealloc(f->in_val, sizeof(double) * (size_t)f->cap_in);
-            }
-            f->in_vr[f->n_in] = (fmi2ValueReference)strtoul(tok[2], NULL, 10);
-            f->in_col[f->n_in++] = atoi(tok[3]);
+            add_port(&fmus[i].in[type_index(tok[2], lineno)], (fmi2ValueReference)strtoul(tok[3], NULL, 10),
+                     atoi(tok[4]));
         } else if (!strcmp(k, "order") || !strcmp(k, "init_order")) {
             int *dst = k[0] == 'o' ? order : init_order;
             int *n = k[0] == 'o' ? &n_order : &n_init_order;
@@ -333,8 +367,9 @@ static void read_plan(const char *file) {
     if (n_fmus == 0 || step_size <= 0.0 || n_steps < 0) die("the plan needs FMUs, step_size and n_steps");
     if (n_order != n_fmus || n_init_order != n_fmus) die("the plan needs order and init_order of all FMUs");
     for (int i = 0; i < n_fmus; i++)
-        for (int j = 0; j < fmus[i].n_in; j++)
-            if (fmus[i].in_col[j] < 0 || fmus[i].in_col[j] >= n_cols) die("link to unknown column");
+        for (int ty = 0; ty < N_TYPES; ty++)
+            for (int j = 0; j < fmus[i].in[ty].n; j++)
+                if (fmus[i].in[ty].col[j] < 0 || fmus[i].in[ty].col[j] >= n_cols) die("link to unknown column");
 }
 
 /* ------------------------------------------------------------------ main */
@@ -349,7 +384,6 @@ int main(int argc, char **argv) {
     double *rec = malloc(sizeof(double) * (size_t)(n_cols ? n_cols : 1) * (size_t)(n_steps + 1));
     if (!buf || !rec) die("out of memory");
     long rows = 0;
-    int ev = 0;
 
     for (int i = 0; i < n_fmus; i++)
         if (!load(&fmus[i])) {
@@ -396,11 +430,6 @@ int main(int argc, char **argv) {
 
     for (long k = 0; k < n_steps; k++) {
         double t = start_time + (double)k * step_size;
-        while (ev < n_events && events[ev].k == k) {
-            Setting *s = &events[ev++];
-            if (!ok(&fmus[s->fmu], set_value(&fmus[s->fmu], s->type, s->vr, s->value), "fmi2Set (event)", t))
-                goto teardown;
-        }
         if (jacobi) {
             for (int i = 0; i < n_fmus; i++)
                 if (!set_inputs(&fmus[i], buf, t)) goto teardown;
