@@ -326,3 +326,48 @@ def test_in_process_needs_classes(fx_fmus):
     sc = scenario({"g": "OrchFxGain"})
     with pytest.raises(ScenarioError, match=r"in-process runs need a pythonfmu Fmi2Slave subclass"):
         prepare_system(sc, fx_fmus, in_process=True)
+
+
+# --------------------------------------------------------------------------- Integer, Boolean
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("in_process", [False, True], ids=["fmi", "in-process"])
+def test_integer_and_boolean_signals_are_connected_like_real_ones(fx_fmus, fx_classes, algorithm, in_process):
+    """src.count (Integer, no feedthrough) -> sw.n; sw.off (Boolean, feedthrough) -> g.negate;
+    an event switches sw.on off at 0.5 s. The discrete signals follow the same sampling
+    rules as Real ones: the switch samples the source at t_k; Gauss-Seidel hands sw.off to
+    the gain in the same step, Jacobi one step later."""
+    sc = scenario({"src": "OrchFxSource", "sw": "OrchFxSwitch", "g": "OrchFxGain"},
+                  [("src.count", "sw.n"), ("sw.off", "g.negate"), ("src.y", "g.u")], algorithm=algorithm,
+                  events=[{"time": 0.5, "set": {"sw.on": False}}],
+                  record={"signals": ["src.*", "sw.*", "g.*", "sw.n", "g.negate"]})
+    r = run_scenario(sc, resolver=fx_classes if in_process else fx_fmus, in_process=in_process)
+    assert r.status == "completed", r.message
+    k = np.arange(len(r.time))
+    count, n, twice = r.signal("src.count"), r.signal("sw.n"), r.signal("sw.twice")
+    assert np.array_equal(count, k)                       # one doStep per point
+    assert np.array_equal(n, count) and np.array_equal(twice, 2 * count)
+    on = k < 50
+    assert np.array_equal(r.signal("sw.off"), (~on).astype(float))
+    assert np.array_equal(r.signal("sw.y"), np.where(on, count, -count).astype(float))
+    negate = r.signal("g.negate")
+    lag = 0 if algorithm == "gauss-seidel" else 1
+    want = np.concatenate([[0.0] * (50 + lag), [1.0] * (len(k) - 50 - lag)])
+    assert np.array_equal(negate, want)
+    # src.y -> g.u starts from a state output: sampled at t_k in both schemes
+    assert np.array_equal(r.signal("g.y"), np.where(want > 0, -1.0, 1.0) * r.signal("src.y"))
+    # Real variables first in the buffer, then Integer, then Boolean, per FMU
+    sw = [n for n in r.names if n.startswith("sw.")]
+    assert sw[0] == "sw.y" and set(sw[1:3]) == {"sw.n", "sw.twice"} and sw[3] == "sw.off"
+
+
+@pytest.mark.parametrize("conn, needle", [
+    (("src.y", "sw.n"), "connections[0]: 'src.y' is Real and 'sw.n' is Integer"),
+    (("sw.twice", "g.negate"), "connections[0]: 'sw.twice' is Integer and 'g.negate' is Boolean"),
+])
+def test_a_connection_between_two_types_is_refused(fx_fmus, conn, needle):
+    sc = scenario({"src": "OrchFxSource", "sw": "OrchFxSwitch", "g": "OrchFxGain"}, [conn])
+    with pytest.raises(ScenarioError) as e:
+        prepare_system(sc, fx_fmus)
+    assert needle in str(e.value)
