@@ -96,6 +96,7 @@ class QuadfmuSlave(Fmi2Slave):
             var = Fmi2Variability.continuous if port.type == "Real" else Fmi2Variability.discrete
             self._declare(port, Fmi2Causality.output, var, Fmi2Initial.calculated)
         self._fixed_vrs = frozenset(self.vr[n] for port in self.PARAMETERS for n in port.names)
+        self._rebuild = False        # a parameter was set since the model was built
         self._checked = {(op, t): None for op in ("get", "set") for t in _TYPES}
         self._fast = {}              # (op, type) -> the read or write of the checked list
         self._initialized = False
@@ -259,8 +260,11 @@ class QuadfmuSlave(Fmi2Slave):
         self._fast[key] = scope["put"]
 
     def _get(self, vrs, typ):
-        if self._stale and not self._initialized and self.model is not None:
-            self._refresh(None)          # initialization mode: outputs follow the inputs
+        if not self._initialized and self.model is not None:
+            if self._rebuild:            # initialization mode: outputs follow the parameters
+                self._initialize(report=False)
+            if self._stale and self.model is not None:
+                self._refresh(None)      # ... and the inputs
         v = self._values
         key = ("get", typ)
         if vrs == self._checked[key]:
@@ -279,6 +283,11 @@ class QuadfmuSlave(Fmi2Slave):
 
     def _set(self, vrs, values, typ):
         self._stale = self._lazy
+        if not self._initialized and self.model is not None and not self._fixed_vrs.isdisjoint(vrs):
+            # a parameter set in initialization mode, after the model was built from the
+            # parameters set before: the outputs read in initialization mode must follow it
+            # (a host may set parameters after fmi2EnterInitializationMode)
+            self._rebuild = True
         store = self._values
         key = ("set", typ)
         if vrs == self._checked[key]:
@@ -446,6 +455,7 @@ class QuadfmuSlave(Fmi2Slave):
 
     def _initialize(self, report: bool):
         self.error = None
+        self._rebuild = False
         self._stale = self._lazy
         self._fresh = False
         try:

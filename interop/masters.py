@@ -30,6 +30,12 @@ What the engines do, and what they cannot express:
   communication point of the event, before the step that starts there (libcosim:
   the override manipulator, which keeps forcing the value afterwards, as nothing
   else writes these variables; Ecos: setting the value on the simulation).
+* Integer and Boolean connections (the sequencer's ``mode`` and ``enable``) are made
+  with each engine's typed call (libcosim ``connect_integer_variables`` /
+  ``connect_boolean_variables``, Ecos ``make_int_connection`` / ``make_bool_connection``;
+  the container and the SSP archives type them from the model descriptions). The
+  engines record the Real signals only (libcosim has no Boolean time series): the
+  discrete signals are compared through the Real signals they drive.
 * Time as the FMUs see it in doStep(t, h): our orchestrator passes t0 + k h and h.
   libcosim counts time in integer nanoseconds (a step size must be a whole number of
   them) and passes t = k h converted to seconds and h as the difference of two such
@@ -71,6 +77,18 @@ class SystemSpec:
     notes: list[str] = field(default_factory=list)
     order: list[str] = field(default_factory=list)               # components in listing order
     algorithm: str = "jacobi"                                    # the scenario's algorithm
+    # "instance.variable" -> Integer | Boolean for the variables that are not Real (the
+    # connections are made with that type; the engines record Real signals only: the
+    # Integer and Boolean ones are compared through the Real signals they drive)
+    types: dict[str, str] = field(default_factory=dict)
+
+    def type_of(self, instance: str, variable: str) -> str:
+        t = self.types.get(f"{instance}.{variable}", "Real")
+        return "Integer" if t == "Enumeration" else t
+
+
+def _real_only(record: Sequence[str], types: dict[str, str]) -> list[str]:
+    return [s for s in record if types.get(s, "Real") == "Real"]
 
 
 @dataclass
@@ -106,13 +124,15 @@ def system_from_scenario(scenario, resolver, variant: str | None = None,
     n = plan.n_steps if n_steps is None else min(int(n_steps), plan.n_steps)
     events = [(k, fmu, v.name, v.type, value) for k, fmu, pairs in plan.events if k < n
               for v, value in pairs]
-    return SystemSpec(
+    types = {f"{name}.{v.name}": v.type for name in system.fmus
+             for v in system.infos[name].variables.values() if v.type != "Real"}
+    return SystemSpec(types=types,
         name=sc.name, instances={name: str(refs[name][0]) for name in system.fmus},
         parameters={name: [(v.name, v.type, value) for v, value in system.parameters[name]]
                     for name in system.fmus},
         connections=[(l.src_fmu, l.src.name, l.dst_fmu, l.dst.name) for l in system.links],
         events=events, step_size=sc.step_size, start_time=sc.start_time, n_steps=n,
-        record=list(record) if record is not None else list(system.recorded),
+        record=_real_only(record if record is not None else system.recorded, types),
         order=component_order(system, plan), algorithm=plan.algorithm)
 
 
@@ -132,9 +152,12 @@ def system_from_ssp(path, record: Sequence[str], n_steps: int | None = None) -> 
             events += [(k, el, con, type_, value) for el, con, type_, value in sets]
     params = {c.name: [(p, t, _parse_value(t, v)) for p, (t, v) in c.parameters.items()]
               for c in exp.components.values()}
+    types = {f"{c.name}.{con}": t for c in exp.components.values() for con, (_, t) in c.connectors.items()
+             if t != "Real"}
     return SystemSpec(name=exp.name, instances={c.name: c.source for c in exp.components.values()},
-                      parameters=params, connections=list(exp.connections), events=events,
-                      step_size=exp.step_size, start_time=exp.start_time, n_steps=n, record=list(record),
+                      parameters=params, connections=list(exp.connections), events=events, types=types,
+                      step_size=exp.step_size, start_time=exp.start_time, n_steps=n,
+                      record=_real_only(record, types),
                       order=list(exp.components), algorithm=exp.algorithm or "jacobi")
 
 
@@ -157,6 +180,17 @@ def _libcosim_samples():
                    ctypes.c_size_t, ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int64),
                    ctypes.POINTER(ctypes.c_int64)]
     return fn
+
+
+def _libcosim_connect_integer(ex):
+    """connect_integer_variables: libcosimpy 0.0.6's method calls a wrapper it never defines
+    (AttributeError '_CosimExecution__connect_integer_variables'); its wrapper of
+    cosim_execution_connect_integer_variables is stored under another name."""
+    fn = getattr(ex, "_CosimExecution__connect_int_variables", None)
+    if fn is None or hasattr(ex, "_CosimExecution__connect_integer_variables"):
+        return ex.connect_integer_variables
+    ptr = ex._CosimExecution__ptr
+    return lambda out_index, out_ref, in_index, in_ref: fn(ptr, out_index, out_ref, in_index, in_ref)
 
 
 def _jacobi_only(engine: str, algorithm: str) -> None:
@@ -213,8 +247,10 @@ def run_libcosim(spec: SystemSpec, ssp: str | Path | None = None, algorithm: str
             for var, type_, value in params:
                 if not setters[type_](index[name], vr(name, var), value):
                     raise RuntimeError(f"libcosim refused the start value {name}.{var} = {value!r}")
+        connect = {"Real": ex.connect_real_variables, "Integer": _libcosim_connect_integer(ex),
+                   "Boolean": ex.connect_boolean_variables}
         for src, out, dst, inp in spec.connections:
-            if ex.connect_real_variables(index[src], vr(src, out), index[dst], vr(dst, inp)) != 0:
+            if connect[spec.type_of(src, out)](index[src], vr(src, out), index[dst], vr(dst, inp)) != 0:
                 raise RuntimeError(f"libcosim refused the connection {src}.{out} -> {dst}.{inp}")
     obs = CosimObserver.create_time_series(buffer_size=spec.n_steps + 1)   # the default keeps 10000
     ex.add_observer(obs)
@@ -303,8 +339,10 @@ def _run_ecos(spec: SystemSpec, ssp: str | Path | None) -> EngineRun:
         structure = EcosSimulationStructure()
         for name, path in spec.instances.items():
             structure.add_model(name, str(path))
+        connect = {"Real": structure.make_real_connection, "Integer": structure.make_int_connection,
+                   "Boolean": structure.make_bool_connection}
         for src, out, dst, inp in spec.connections:
-            structure.make_real_connection(f"{src}::{out}", f"{dst}::{inp}")
+            connect[spec.type_of(src, out)](f"{src}::{out}", f"{dst}::{inp}")
         params = {f"{name}::{var}": value for name, ps in spec.parameters.items() for var, _, value in ps}
         if params:
             structure.add_parameter_set(PARAMETER_SET, params)
@@ -625,11 +663,12 @@ def agreement_report(scenario_path, resolver, engines=None, ssp: bool = False,
                     sources.append(("SSP", system_from_ssp(a, ref.names), a))
                 for source, sp, archive in sources:
                     run = ENGINES[engine](sp, ssp=archive, algorithm=algorithm)
-                    note = _first_row_differs(engine, ref.names, ref.exchanged[0], run.values[0]) \
+                    ours = ref.exchanged[:, [ref.names.index(s) for s in run.names]]   # the Real signals
+                    note = _first_row_differs(engine, run.names, ours[0], run.values[0]) \
                         if engine == "container" and algorithm == "gauss-seidel" else ""
                     first = 1 if note else 0
                     columns.append(Column(engine, algorithm, source,
-                                          compare(ref.names, ref.exchanged, run.values, ref.time, first),
+                                          compare(run.names, ours, run.values, ref.time, first),
                                           first, note))
     return {"references": refs, "columns": columns, "skipped": skipped}
 
@@ -670,13 +709,13 @@ def command(args, fmus, scenarios=None) -> int:
         print("# no engine could run this scenario")
         return 1
     ref = next(iter(rep["references"].values()))
-    print(f"# {path.name}: {ref.steps} steps of {ref.step_size} s, {len(ref.names)} signals; "
+    print(f"# {path.name}: {ref.steps} steps of {ref.step_size} s, {len(cols[0].agreement)} Real signals; "
           "largest |engine - our run of the same algorithm| per signal")
     labels = [c.label for c in cols]
     if args.markdown:
         print("| signal | max(1, max\\|x\\|) | " + " | ".join(labels) + " |")
         print("|---|---:|" + "---:|" * len(labels))
-    for j, sig in enumerate(ref.names):
+    for j, sig in enumerate(a.signal for a in cols[0].agreement):
         scale = cols[0].agreement[j].scale
         vals = [f"{c.agreement[j].max_abs:.1e}" for c in cols]
         if args.markdown:

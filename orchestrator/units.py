@@ -217,6 +217,15 @@ def _kind(type_: str) -> str:
     return "Integer" if type_ == "Enumeration" else type_
 
 
+def _columns(cols: Sequence[int]):
+    """An index of the buffer for these columns: a slice when they are one ascending run
+    (a view: cheaper than a gather), else an index array."""
+    cols = [int(c) for c in cols]
+    if cols == list(range(cols[0], cols[0] + len(cols))):
+        return slice(cols[0], cols[0] + len(cols))
+    return np.array(cols, dtype=np.intp)
+
+
 def _chain(parts: list):
     """One primitive that calls ``parts`` in turn and stops at the first failure (None
     when there is nothing to call)."""
@@ -543,30 +552,37 @@ class FmuUnit(_UnitBase):
                 fn, call = self._fn[f"fmi2Set{kind}"], f"fmi2Set{kind}"
                 n = len(in_vars)
                 vr = (ctypes.c_uint * n)(*[v.vr for v in in_vars])
-                cols = np.array(in_cols, dtype=np.intp)
+                take = _columns(in_cols)
                 vals = np.zeros(n, dtype=np.intc)
                 c_vals = (ctypes.c_int * n).from_buffer(vals)
-                keep.append((vr, cols, vals))
+                last: list = [None]        # what was set last: an input keeps it until set again
+                keep.append((vr, vals, last))
 
-                def set_kind(t, fn=fn, call=call, n=n, vr=vr, cols=cols, vals=vals, c_vals=c_vals):
-                    vals[:] = buf[cols]
+                def set_kind(t, fn=fn, call=call, n=n, vr=vr, take=take, vals=vals, c_vals=c_vals, last=last):
+                    new = buf[take].tolist()
+                    if new == last[0]:
+                        return 0
+                    vals[:] = new
                     st = fn(comp, vr, n, c_vals)
-                    return fail(call, st, t) if st > 1 else 0
+                    if st > 1:
+                        return fail(call, st, t)
+                    last[0] = new
+                    return 0
                 sets.append(set_kind)
             if out_vars:
                 fn, call = self._fn[f"fmi2Get{kind}"], f"fmi2Get{kind}"
                 n = len(out_vars)
                 vr = (ctypes.c_uint * n)(*[v.vr for v in out_vars])
-                cols = np.array(out_cols, dtype=np.intp)
+                put = _columns(out_cols)
                 vals = np.zeros(n, dtype=np.intc)
                 c_vals = (ctypes.c_int * n).from_buffer(vals)
-                keep.append((vr, cols, vals))
+                keep.append((vr, vals))
 
-                def get_kind(t, fn=fn, call=call, n=n, vr=vr, cols=cols, vals=vals, c_vals=c_vals):
+                def get_kind(t, fn=fn, call=call, n=n, vr=vr, put=put, vals=vals, c_vals=c_vals):
                     st = fn(comp, vr, n, c_vals)
                     if st > 1:
                         return fail(call, st, t)
-                    buf[cols] = vals
+                    buf[put] = vals
                     return 0
                 gets.append(get_kind)
         self._keep_discrete = keep
@@ -756,23 +772,27 @@ class InProcessUnit(_UnitBase):
             getter = slave.get_integer if kind == "Integer" else slave.get_boolean
             conv = int if kind == "Integer" else bool
             if d_in:
-                vrs, cols = [v.vr for v in d_in], np.array(d_in_cols, dtype=np.intp)
+                vrs, take, last = [v.vr for v in d_in], _columns(d_in_cols), [None]
 
-                def set_kind(t, setter=setter, conv=conv, vrs=vrs, cols=cols, call=f"fmi2Set{kind}"):
+                def set_kind(t, setter=setter, conv=conv, vrs=vrs, take=take, last=last, call=f"fmi2Set{kind}"):
+                    new = buf[take].tolist()
+                    if new == last[0]:          # an input keeps its value until set again
+                        return 0
                     try:
-                        setter(vrs, [conv(x) for x in buf[cols].tolist()])
+                        setter(vrs, list(map(conv, new)))
                     except Exception as e:
                         return fail_exc(call, e, t)
+                    last[0] = new
                     if q:
                         unit._drain()
                     return 0
                 sets.append(set_kind)
             if d_out:
-                vrs, cols = [v.vr for v in d_out], np.array(d_out_cols, dtype=np.intp)
+                vrs, put = [v.vr for v in d_out], _columns(d_out_cols)
 
-                def get_kind(t, getter=getter, vrs=vrs, cols=cols, call=f"fmi2Get{kind}"):
+                def get_kind(t, getter=getter, vrs=vrs, put=put, call=f"fmi2Get{kind}"):
                     try:
-                        buf[cols] = getter(vrs)
+                        buf[put] = getter(vrs)
                     except Exception as e:
                         return fail_exc(call, e, t)
                     if q:

@@ -3,8 +3,9 @@ fmu-manipulation-toolbox's FMU Container, against our orchestrator, over the who
 
 Agreement: for every recorded signal x, max_k |x_engine - x_ours| <= 1e-9 * max(1, max_k |x_ours|),
 and the first recorded point (after the initialization exchange) is identical.
-Both engines have only a Jacobi algorithm; the scenario's events are applied between
-steps from Python (neither engine has timed events in its system description).
+Both engines have only a Jacobi algorithm. The lemniscate's arming and mode switches come
+from the sequencer FMU, connected to the controllers as Integer and Boolean signals; the
+engines record the Real signals, which those drive, and are compared on them.
 """
 from __future__ import annotations
 
@@ -64,20 +65,32 @@ def gauss_seidel(quad_fmus, scenario_path):
 
 
 @pytest.fixture(scope="module")
-def without_events(quad_fmus, scenario_path):
-    sc = dataclasses.replace(load_scenario(scenario_path), events=[])
-    return run_scenario(sc, resolver=quad_fmus, algorithm="jacobi", plots=False)
+def without_switches(quad_fmus, scenario_path, tmp_path_factory):
+    """The same system with every switch of the sequencer after the end of the run: the
+    controllers keep mode 0 and enable false, as they would if the engines did not deliver
+    the sequencer's Integer and Boolean outputs."""
+    path = tmp_path_factory.mktemp("no-switches") / "no-switches.toml"
+    path.write_text(f"extends = {str(scenario_path)!r}\n[fmus.sequencer]\n"
+                    "parameters = { mode_t_1 = 1000.0, mode_t_2 = 1001.0, enable_t_1 = 1000.0 }\n")
+    return run_scenario(path, resolver=quad_fmus, algorithm="jacobi", plots=False)
+
+
+def ours(ref, run) -> np.ndarray:
+    """Our values of the signals the engine recorded (its Real signals), in its order."""
+    return ref.exchanged[:, [ref.names.index(s) for s in run.names]]
 
 
 def agreement_table(ref, run) -> list[masters.Agreement]:
-    return masters.compare(ref.names, ref.exchanged, run.values, ref.time)
+    return masters.compare(run.names, ours(ref, run), run.values, ref.time)
 
 
 @pytest.mark.parametrize("engine", list(masters.ENGINES))
 def test_engine_matches_jacobi_over_the_whole_run(engine, engine_runs, jacobi, spec, scenario_path):
     need(engine)
     run = engine_runs[engine]
-    assert run.values.shape == jacobi.exchanged.shape == (spec.n_steps + 1, len(jacobi.names))
+    assert run.names == spec.record and "sequencer.mode" not in spec.record
+    assert len(spec.record) == len(jacobi.names) - 2          # all but sequencer.mode and .enable
+    assert run.values.shape == ours(jacobi, run).shape == (spec.n_steps + 1, len(spec.record))
     assert jacobi.sim_s == pytest.approx(load_scenario(scenario_path).stop_time, abs=1e-9)
     table = agreement_table(jacobi, run)
     bad = [a for a in table if not a.max_abs <= TOL * a.scale]
@@ -91,7 +104,7 @@ def test_engine_matches_jacobi_over_the_whole_run(engine, engine_runs, jacobi, s
 @pytest.mark.parametrize("engine", list(masters.ENGINES))
 def test_first_point_after_initialization_is_identical(engine, engine_runs, jacobi):
     need(engine)
-    assert np.array_equal(engine_runs[engine].values[0], jacobi.exchanged[0])
+    assert np.array_equal(engine_runs[engine].values[0], ours(jacobi, engine_runs[engine])[0])
 
 
 @pytest.mark.parametrize("engine", list(masters.ENGINES))
@@ -111,18 +124,17 @@ def test_engines_run_jacobi_not_gauss_seidel(engine, engine_runs, gauss_seidel):
     need(engine)
     gs = gauss_seidel
     run = engine_runs[engine]
-    table = masters.compare(gs.names, gs.exchanged, run.values, gs.time)
+    table = agreement_table(gs, run)
     assert max(a.max_abs / a.scale for a in table) > 1e3 * TOL
 
 
 @pytest.mark.parametrize("engine", list(masters.ENGINES))
-def test_events_are_applied(engine, engine_runs, without_events):
-    """Without the scenario's events the run is a different one; the engine's run is
-    the one with the events."""
+def test_the_sequencer_switches_reach_the_controllers(engine, engine_runs, without_switches):
+    """Without the sequencer's switches the run is a different one; the engine's run is
+    the one with them: the engine delivers the Integer and Boolean connections."""
     need(engine)
-    no_events = without_events
     run = engine_runs[engine]
-    table = masters.compare(no_events.names, no_events.exchanged, run.values, no_events.time)
+    table = agreement_table(without_switches, run)
     assert max(a.max_abs / a.scale for a in table) > 1e3 * TOL
 
 
@@ -130,7 +142,8 @@ def test_container_is_bit_identical_to_our_jacobi_run(engine_runs, jacobi):
     """The container is a third master written independently of ours (C, fmu-manipulation-
     toolbox); under Jacobi coupling it reproduces our run bit for bit, first row included."""
     need("container")
-    assert engine_runs["container"].values.tobytes() == jacobi.exchanged.tobytes()
+    run = engine_runs["container"]
+    assert run.values.tobytes() == ours(jacobi, run).tobytes()
 
 
 def test_container_sequential_mode_is_our_gauss_seidel(quad_fmus):
@@ -143,20 +156,21 @@ def test_container_sequential_mode_is_our_gauss_seidel(quad_fmus):
     spec = masters.system_from_scenario(SCENARIOS[0], quad_fmus, record=gs.names, algorithm="gauss-seidel")
     assert spec.order == gs.order
     run = masters.run_container(spec, algorithm="gauss-seidel")
-    assert run.values.shape == gs.exchanged.shape
-    assert run.values[1:].tobytes() == gs.exchanged[1:].tobytes()
+    mine = ours(gs, run)
+    assert run.values.shape == mine.shape
+    assert run.values[1:].tobytes() == mine[1:].tobytes()
     # The first row differs only where the container's initialization order explains it: it
     # initializes the FMUs in the listed order, so a unit listed before a source of its inputs
     # is initialized without that source's values.
     listed = {name: i for i, name in enumerate(spec.order)}
     late_source = {dst for src, _, dst, _ in spec.connections if listed[src] > listed[dst]}
-    differs = {gs.names[j].split(".")[0] for j in np.flatnonzero(run.values[0] != gs.exchanged[0])}
+    differs = {run.names[j].split(".")[0] for j in np.flatnonzero(run.values[0] != mine[0])}
     assert differs <= late_source
     # listed the other way round (sources first), sequential mode is not our Gauss-Seidel
     n = 800                   # through the take-off at 4.5 s and the take-over at 6 s
-    wrong = dataclasses.replace(spec, order=["reference", "plant", "position", "attitude"], n_steps=n)
+    wrong = dataclasses.replace(spec, order=["reference", "sequencer", "plant", "position", "attitude"], n_steps=n)
     other = masters.run_container(wrong, algorithm="gauss-seidel")
-    table = masters.compare(gs.names, gs.exchanged[:n + 1], other.values, gs.time[:n + 1])
+    table = masters.compare(other.names, mine[:n + 1], other.values, gs.time[:n + 1])
     assert max(a.max_abs / a.scale for a in table) > 1e3 * TOL
 
 

@@ -181,3 +181,31 @@ def test_without_switches_it_holds_its_initial_values():
         s.do_step(k * 0.01, 0.01)
         outs.append((s.get_integer([s.vr["mode"]])[0], s.get_boolean([s.vr["enable"]])[0]))
     assert set(outs) == {(2, True)}           # the controllers' own defaults
+
+
+def test_outputs_read_in_initialization_mode_follow_parameters_set_there():
+    """FMI 2.0 allows setting a fixed parameter in initialization mode (Ecos 0.7.2 sets the
+    archive's start values after fmi2EnterInitializationMode): the outputs a host reads
+    there follow it, for a source (the sequencer) and for a controller (its parameters
+    and inputs), as they do after fmi2ExitInitializationMode."""
+    s = QuadSequencer(instance_name="seq")
+    s.setup_experiment(0.0)
+    s.enter_initialization_mode()
+    assert s.get_integer([s.vr["mode"]]) == [2]
+    s.set_integer([s.vr["mode0"]], [0])
+    s.set_boolean([s.vr["enable0"]], [False])
+    assert s.get_integer([s.vr["mode"]]) == [0] and s.get_boolean([s.vr["enable"]]) == [False]
+    s.exit_initialization_mode()
+    assert s.get_integer([s.vr["mode"]]) == [0] and s.error is None
+
+    def thrust(m_late: bool) -> float:
+        c = QuadPositionController(instance_name="pos")
+        c.setup_experiment(0.0)
+        if not m_late:
+            c.set_real([c.vr["m"]], [0.6])
+        c.enter_initialization_mode()
+        if m_late:
+            c.set_real([c.vr["m"]], [0.6])
+        c.set_integer([c.vr["mode"]], [1])             # take-off: T = m (g + a_takeoff)
+        return c.get_real([c.vr["T"]])[0]
+    assert thrust(True) == thrust(False) == 0.6 * (9.81 + 0.5)

@@ -92,7 +92,7 @@ def test_archive_holds_the_system(archive, system, quad_fmus):
     want = {(l.src_fmu, l.src.name, l.dst_fmu, l.dst.name) for l in system.links}
     assert got == want and len(inner) == len(system.links)
     # components in the stepping order the scenario implies (Jacobi here: states first)
-    assert [c.name for c in doc.system.elements] == ["reference", "plant", "position", "attitude"]
+    assert [c.name for c in doc.system.elements] == ["reference", "plant", "sequencer", "position", "attitude"]
 
 
 def test_archive_declares_system_inputs_and_outputs(archive, system):
@@ -103,7 +103,8 @@ def test_archive_declares_system_inputs_and_outputs(archive, system):
     exp = ssp.read_experiment(archive)
     event_vars = {(f, v.name): v for _, _, sets in system.events for f, v, _ in sets}
     recorded = {(f, v.name): v for f in system.fmus for v in system.record_vars[f] if v.causality == "output"}
-    assert len(event_vars) == 2 and len(recorded) == len(system.recorded)     # every recorded signal is an output here
+    # no events (the sequencer drives the discrete inputs); every recorded signal is an output here
+    assert len(event_vars) == 0 and len(recorded) == len(system.recorded)
     want = {f"{f}.{n}": (v.causality, v.type) for (f, n), v in {**event_vars, **recorded}.items()}
     assert exp.system_connectors == want
     assert sorted(exp.system_inputs) == sorted((f"{f}.{n}", f, n) for f, n in event_vars)
@@ -151,9 +152,11 @@ def test_engines_run_the_archive_with_our_results(engine, archive, bare_archive,
     archive = archive if engine == "container" else bare_archive
     spec = masters.system_from_ssp(archive, record=jacobi.names)
     run = masters.ENGINES[engine](spec, ssp=archive)
-    assert run.values.shape == jacobi.exchanged.shape
-    assert np.array_equal(run.values[0], jacobi.exchanged[0])
-    table = masters.compare(jacobi.names, jacobi.exchanged, run.values, jacobi.time)
+    ours = jacobi.exchanged[:, [jacobi.names.index(s) for s in run.names]]   # the Real signals
+    assert run.names == [s for s in jacobi.names if not s.startswith("sequencer.")]
+    assert run.values.shape == ours.shape
+    assert np.array_equal(run.values[0], ours[0])
+    table = masters.compare(run.names, ours, run.values, jacobi.time)
     worst = sorted(table, key=lambda a: -a.max_abs / a.scale)[:3]
     print(f"\n{engine} from SSP: largest differences " + ", ".join(
         f"{a.signal} {a.max_abs:.3g} at t = {a.at_time:g} s" for a in worst))

@@ -1,6 +1,7 @@
 """Stimuli of the compliance runs: start values, events and the Real inputs at every
 step, either generic (a multisine around each input's start value) or replayed from a
-Jacobi run of a scenario with our orchestrator."""
+Jacobi run of a scenario with our orchestrator (a connected Integer or Boolean input is
+replayed as its start value and an event at every change)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -106,13 +107,23 @@ def scenario_stimuli(scenario_path, resolver, n_steps: int | None = DEFAULT_STEP
     out: dict[str, Stimulus] = {}
     models: dict[str, str] = {}
     for name, spec in system.fmus.items():
-        links = [l for l in system.links if l.dst_fmu == name]
+        links = [l for l in system.links if l.dst_fmu == name and l.dst.type == "Real"]
         inputs = [l.dst.name for l in links]
         cols = [col[f"{l.src_fmu}.{l.src.name}"] for l in links]
         values = result.exchanged[:n + 1, cols].tolist() if cols else [[] for _ in range(n + 1)]
         params = {v.name: (v.type, value) for v, value in system.parameters[name]}
         events = [(k, v.name, v.type, value) for k, fmu, pairs in plan.events if fmu == name
                   for v, value in pairs]
+        # a connected Integer or Boolean input: its value at t0 as a start value, then an
+        # event at every point where it changes (what the connection set before that step)
+        for l in system.links:
+            if l.dst_fmu != name or l.dst.type == "Real":
+                continue
+            conv = bool if l.dst.type == "Boolean" else int
+            seq = [conv(x) for x in result.exchanged[:n + 1, col[f"{l.src_fmu}.{l.src.name}"]].tolist()]
+            params[l.dst.name] = (l.dst.type, seq[0])
+            events += [(k, l.dst.name, l.dst.type, seq[k]) for k in range(1, n + 1) if seq[k] != seq[k - 1]]
+        events.sort(key=lambda e: e[0])
         where = f" variant {variant}," if variant else ""
         out[name] = Stimulus(source=f"scenario {sc.name},{where} instance '{name}', {n} steps",
                              step_size=sc.step_size, n_steps=n, start_time=sc.start_time,
