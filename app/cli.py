@@ -23,7 +23,7 @@ from quadfmu import __version__, bench
 from quadfmu.interop import hostenv, masters, ssp
 from quadfmu.interop.compliance import command as compliance
 from quadfmu.orchestrator import command as engine
-from quadfmu.orchestrator.command import EXIT_OK, Command, model_resolver, resolve_scenario_path
+from quadfmu.orchestrator.command import EXIT_OK, Command, UsageError, model_resolver, resolve_scenario_path
 from quadfmu.orchestrator.sweep import command as sweep
 from quadfmu.report import comparisons, sim_to_real
 
@@ -42,11 +42,12 @@ def _builder():
     return importlib.import_module("quadfmu.fmus.build")
 
 
-def built_fmus():
-    """Model name -> .fmu path of the quadfmu FMUs, built once per content (cached). The
-    FMUs run in this process with this process's models: the compiled ones when present."""
+def built_fmus(standalone: bool = False):
+    """Model name -> .fmu path of the quadfmu FMUs, built once per content (cached), with
+    their own Python runtime if ``standalone``. The FMUs run in this process with this
+    process's models: the compiled ones when present."""
     b = _builder()
-    fmus = b.ensure_built()
+    fmus = _standalone_build(lambda: b.ensure_built(standalone=standalone))
     b.use_compiled_models()
     return fmus
 
@@ -58,8 +59,18 @@ def slave_classes():
     return b.slave_classes()
 
 
+def _standalone_build(build):
+    """Run a build; a standalone runtime that cannot be built here is a usage error (one line)."""
+    from quadfmu.fmus.loader.runtime import RuntimeUnavailable
+    try:
+        return build()
+    except RuntimeUnavailable as e:
+        raise UsageError(str(e)) from None
+
+
 def _build(args: argparse.Namespace) -> int:
-    built = _builder().build_all(args.out, pure=args.pure)
+    built = _standalone_build(lambda: _builder().build_all(args.out, pure=args.pure,
+                                                           standalone=args.standalone))
     width = max((len(n) for n in built), default=0)
     for name, path in built.items():
         print(f"{name:<{width}}  {path}")
@@ -70,6 +81,9 @@ def _configure_build(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="folder for the .fmu files")
     p.add_argument("--pure", action="store_true",
                    help="leave the compiled models out: the FMUs carry the Python source only")
+    p.add_argument("--standalone", action="store_true",
+                   help="each FMU carries this CPython's runtime (libpython, the standard-library "
+                        "modules it needs), so a host machine needs no Python (docs/standalone.md)")
 
 
 def _resolver(args):
@@ -107,7 +121,8 @@ COMMANDS: dict[str, Command] = {
                        lambda p: masters.configure(p, "lemniscate-jacobi"),   # the engines' algorithm
                        lambda a: masters.command(a, built_fmus, scenarios_dir())),
     "export-ssp": Command("write a scenario's system as an SSP 1.0 archive", ssp.configure,
-                          lambda a: ssp.command(a, built_fmus, scenarios_dir())),
+                          lambda a: ssp.command(a, lambda: built_fmus(standalone=a.standalone),
+                                                scenarios_dir())),
     "host-env": Command("print the environment a non-Python FMI host needs for these FMUs",
                         hostenv.configure, hostenv.command),
 }

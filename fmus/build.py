@@ -41,6 +41,7 @@ from pathlib import Path
 
 from . import compile as _compile
 from . import loader as _loader
+from .loader import runtime as _runtime
 
 #: model name -> slave script in this folder
 SLAVES = {
@@ -171,7 +172,7 @@ def _models_plan(pure: bool) -> tuple[bool, str]:
     return ok, why
 
 
-def content_hash(pure: bool = False) -> str:
+def content_hash(pure: bool = False, standalone: bool = False) -> str:
     import pythonfmu
     h = hashlib.sha256()
     h.update(f"pythonfmu {pythonfmu.__version__}; python {sys.version_info[:2]}".encode())
@@ -189,6 +190,12 @@ def content_hash(pure: bool = False) -> str:
         h.update(b"no loader")
     compiled, _ = _models_plan(pure)
     h.update(f"models compiled {_compile.content_key()}".encode() if compiled else b"models pure")
+    if standalone:
+        h.update(b"standalone")
+        h.update(_runtime.BOOT_SOURCE.read_bytes())
+        h.update(Path(_runtime.__file__).read_bytes())
+        lib = _loader.libpython()
+        h.update(f"{sys.version} {lib} {lib.stat().st_mtime_ns if lib else ''}".encode())
     return h.hexdigest()[:16]
 
 
@@ -213,15 +220,23 @@ def _stage_compiled(pkg: Path, pure: bool) -> str:
             f"*{_compile.abi_suffix()}) beside the Python source, which any other Python imports")
 
 
-def build_all(out_dir, names=None, loader: bool = True, pure: bool = False) -> dict[str, Path]:
+def build_all(out_dir, names=None, loader: bool = True, pure: bool = False,
+              standalone: bool = False) -> dict[str, Path]:
     """Build the FMUs (all, or those named) into ``out_dir``; returns name -> path.
 
     With ``loader`` (the default) and a C compiler, each FMU gets the clean-environment
     loader as its Linux binary; otherwise one line on stderr says why not. With a C
     compiler and mypyc, and not ``pure``, each FMU carries the compiled models too; one
-    line on stderr says which models the FMUs carry."""
+    line on stderr says which models the FMUs carry. With ``standalone`` each FMU also
+    carries this CPython's runtime (:mod:`quadfmu.fmus.loader.runtime`); when that cannot
+    be built here, :class:`~quadfmu.fmus.loader.runtime.RuntimeUnavailable` says why in one
+    line."""
     from pythonfmu.builder import FmuBuilder
 
+    if standalone:
+        ok, why = _runtime.plan()
+        if not ok:
+            raise _runtime.RuntimeUnavailable(f"cannot build standalone FMUs: {why}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     built = {}
@@ -255,7 +270,33 @@ def build_all(out_dir, names=None, loader: bool = True, pure: bool = False) -> d
             if loader_so is not None:
                 _loader.install(Path(path), loader_so, record)
             built[name] = Path(path)
+        if standalone:
+            if loader_so is None:
+                raise _runtime.RuntimeUnavailable("cannot build standalone FMUs without quadfmu's loader "
+                                                  "(it needs a C compiler)")
+            _add_runtime(built, tmp, record)
     return built
+
+
+def _add_runtime(built: dict[str, Path], tmp: Path, record: str) -> None:
+    """Put one runtime, made for what all the built FMUs import, into each of them."""
+    import zipfile
+    resources = []
+    for name, path in built.items():
+        d = tmp / "unpacked" / name
+        with zipfile.ZipFile(path) as zf:
+            zf.extractall(d)
+        resources.append(d / "resources")
+    summary = _runtime.build_runtime(tmp / "runtime", resources)
+    lines = record + _runtime.record_lines(summary, tmp / "runtime")
+    files = _runtime.files(tmp / "runtime")
+    for path in built.values():
+        _loader.add_files(path, files, lines)
+    sizes = summary["sizes"]
+    print(f"quadfmu build: each FMU carries CPython {sys.version_info[0]}.{sys.version_info[1]}'s runtime "
+          f"(libpython {sizes['libpython'] / 1e6:.1f} MB stripped, {summary['modules']} standard-library "
+          f"modules in a {sizes['zip'] / 1e6:.1f} MB zip, {len(summary['extensions'])} extension modules; "
+          f"needs glibc >= {summary['glibc']})", file=sys.stderr)
 
 
 def default_cache_dir() -> Path:
@@ -265,20 +306,20 @@ def default_cache_dir() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "quadfmu" / "fmus"
 
 
-def ensure_built(cache_dir=None, pure: bool = False) -> dict[str, Path]:
-    """The FMUs for the current sources (with compiled models unless ``pure``), built once
-    per content hash."""
+def ensure_built(cache_dir=None, pure: bool = False, standalone: bool = False) -> dict[str, Path]:
+    """The FMUs for the current sources (with compiled models unless ``pure``, with their own
+    Python runtime if ``standalone``), built once per content hash."""
     cache = Path(cache_dir) if cache_dir else default_cache_dir()
     if not pure:
         _compile.ensure_compiled()          # first, so that the key says what the FMUs carry
-    target = cache / content_hash(pure)
+    target = cache / content_hash(pure, standalone)
     paths = {name: target / f"{name}.fmu" for name in SLAVES}
     if all(p.exists() for p in paths.values()):
         return paths
     cache.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix="partial_", dir=cache))
     try:
-        build_all(tmp, pure=pure)
+        build_all(tmp, pure=pure, standalone=standalone)
         target.mkdir(parents=True, exist_ok=True)
         for name, p in paths.items():
             os.replace(tmp / p.name, p)      # atomic per file: concurrent runs stay consistent

@@ -369,6 +369,8 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-system-connectors", action="store_true",
                    help="leave out the system's inputs and outputs (for libcosim and Ecos, which "
                         "refuse connections to the system's own connectors)")
+    p.add_argument("--standalone", action="store_true",
+                   help="the archive's FMUs carry their own Python runtime (quadfmu build --standalone)")
 
 
 def command(args: argparse.Namespace, fmus, scenarios=None) -> int:

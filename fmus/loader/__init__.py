@@ -30,7 +30,7 @@ CONFIG = "resources/quadfmu-python.cfg"
 ENV_VAR = "QUADFMU_PYTHON"
 
 __all__ = ["SOURCE", "CONFIG", "ENV_VAR", "LoaderUnavailable", "libpython", "compiler", "build",
-           "python_record", "install", "installed"]
+           "python_record", "install", "add_files", "installed"]
 
 
 class LoaderUnavailable(Exception):
@@ -130,6 +130,25 @@ def install(fmu: Path, loader: Path, record: str) -> None:
                 elif item.filename != CONFIG:
                     zout.writestr(item, data)
             zout.writestr(zipfile.ZipInfo(CONFIG, (2020, 1, 1, 0, 0, 0)), record)
+    os.replace(tmp, fmu)
+
+
+def add_files(fmu: Path, files: list[tuple[str, Path]], record: str) -> None:
+    """Add files (path inside the FMU, file) to a built FMU and replace its Python record; the
+    FMU is rewritten in place, every member deflated (pythonfmu stores some uncompressed)."""
+    fmu = Path(fmu)
+    tmp = fmu.with_name(fmu.name + ".partial")
+    names = {n for n, _ in files}
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            if item.filename != CONFIG and item.filename not in names:
+                zout.writestr(item, zin.read(item.filename), compress_type=zipfile.ZIP_DEFLATED)
+        for name, f in files:
+            info = zipfile.ZipInfo(name, (2020, 1, 1, 0, 0, 0))
+            info.external_attr = (0o755 if f.suffix == ".so" or ".so." in f.name else 0o644) << 16
+            info.compress_type = zipfile.ZIP_DEFLATED
+            zout.writestr(info, f.read_bytes())
+        zout.writestr(zipfile.ZipInfo(CONFIG, (2020, 1, 1, 0, 0, 0)), record)
     os.replace(tmp, fmu)
 
 

@@ -32,6 +32,7 @@
 #define _GNU_SOURCE
 #include <dirent.h>
 #include <dlfcn.h>
+#include <gnu/libc-version.h>
 #include <errno.h>
 #include <limits.h>
 #include <pthread.h>
@@ -97,6 +98,10 @@ static pthread_mutex_t load_lock = PTHREAD_MUTEX_INITIALIZER;
 /* 1 while the loader has set PYTHONHOME (which the host had not) for the interpreter's start-up */
 static int home_set = 0;
 
+/* 1 once the bundled runtime failed to start: a half-started interpreter is not tried again */
+static int runtime_failed = 0;
+static char runtime_error[MSG_LEN] = "";
+
 /* ------------------------------------------------------------ helpers */
 
 /* snprintf that reports truncation (1: the whole text fits) */
@@ -124,10 +129,21 @@ static void strip(char *s) {
 }
 
 /* key=value lines written by the build; '#' starts a comment line */
+#define MAX_CHECKED 64
+
 typedef struct {
     char libpython[PATH_MAX];
     char home[PATH_MAX];
     int minor;                 /* the recorded Python's minor version, 0 if unknown */
+    /* the bundled runtime of a standalone FMU (empty: none) */
+    char runtime[256];         /* its folder, under resources/ */
+    char runtime_lib[256];     /* its libpython, in that folder */
+    char runtime_zip[256];     /* its standard-library zip, in that folder */
+    int glibc_major, glibc_minor;  /* the glibc it needs */
+    int n_checked;             /* files of the runtime with their size and FNV-1a hash */
+    char checked[MAX_CHECKED][256];
+    long long checked_size[MAX_CHECKED];
+    unsigned long long checked_hash[MAX_CHECKED];
 } Config;
 
 static void read_config(const char *file, Config *cfg) {
@@ -145,6 +161,17 @@ static void read_config(const char *file, Config *cfg) {
         else if (!strcmp(line, "version")) {
             int major = 0, minor = 0;
             if (sscanf(value, "%d.%d", &major, &minor) == 2 && major == 3) cfg->minor = minor;
+        }
+        else if (!strcmp(line, "runtime")) fmt(cfg->runtime, sizeof cfg->runtime, "%s", value);
+        else if (!strcmp(line, "runtime_lib")) fmt(cfg->runtime_lib, sizeof cfg->runtime_lib, "%s", value);
+        else if (!strcmp(line, "runtime_zip")) fmt(cfg->runtime_zip, sizeof cfg->runtime_zip, "%s", value);
+        else if (!strcmp(line, "glibc")) sscanf(value, "%d.%d", &cfg->glibc_major, &cfg->glibc_minor);
+        else if (!strcmp(line, "file") && cfg->n_checked < MAX_CHECKED) {
+            /* file=<path in the runtime folder> <size> <hash, hex> */
+            int k = cfg->n_checked;
+            if (sscanf(value, "%255s %lld %llx", cfg->checked[k], &cfg->checked_size[k],
+                       &cfg->checked_hash[k]) == 3)
+                cfg->n_checked++;
         }
     }
     fclose(fp);
@@ -200,6 +227,111 @@ static void at_exit(void) {
     if (finalize_python) finalize_python();
 }
 
+/* FNV-1a (64 bit) of a file's bytes and its size; 0 if it cannot be read */
+static int file_hash(const char *path, long long *size, unsigned long long *hash) {
+    FILE *fp = fopen(path, "rb");
+    if (!fp) return 0;
+    unsigned long long h = 0xcbf29ce484222325ULL;
+    long long n = 0;
+    unsigned char buf[65536];
+    size_t k;
+    while ((k = fread(buf, 1, sizeof buf, fp)) > 0) {
+        for (size_t i = 0; i < k; i++) h = (h ^ buf[i]) * 0x100000001b3ULL;
+        n += (long long)k;
+    }
+    int ok = !ferror(fp);
+    fclose(fp);
+    *size = n;
+    *hash = h;
+    return ok;
+}
+
+#define WHAT_TO_DO "unpack the FMU again or rebuild it (quadfmu build --standalone), or set QUADFMU_PYTHON " \
+                   "to the prefix (sys.base_prefix) of a CPython >= 3.10 with a shared libpython"
+
+typedef int BootFn(const char *, const char *, const char *, const char *, char *, size_t);
+typedef int ExtendFn(const char *, const char *);
+
+/* a second standalone FMU in a process whose Python a quadfmu runtime started: its runtime's
+   modules go on the path too (after the first one's), if it is the same Python version */
+static void extend_runtime(const char *root, const Config *cfg) {
+    if (!cfg->runtime[0]) return;
+    ExtendFn *extend = (ExtendFn *)dlsym(RTLD_DEFAULT, "quadfmu_extend");
+    const char *(*version)(void) = (const char *(*)(void))dlsym(RTLD_DEFAULT, "Py_GetVersion");
+    if (!extend || !version) return;
+    int major = 0, minor = 0;
+    if (sscanf(version(), "%d.%d", &major, &minor) != 2 || major != 3 || minor != cfg->minor) return;
+    char zip[PATH_MAX], dyn[PATH_MAX];
+    if (fmt(zip, sizeof zip, "%s/resources/%s/%s", root, cfg->runtime, cfg->runtime_zip) &&
+        fmt(dyn, sizeof dyn, "%s/resources/%s/lib-dynload", root, cfg->runtime))
+        extend(zip, dyn);
+}
+
+/* start the FMU's own Python (resources/<runtime>/): 0 and a message on failure */
+static int start_runtime(const char *root, const Config *cfg) {
+    char dir[PATH_MAX], lib[PATH_MAX], zip[PATH_MAX], dyn[PATH_MAX], deps[PATH_MAX], boot[PATH_MAX];
+    if (!fmt(dir, sizeof dir, "%s/resources/%s", root, cfg->runtime) ||
+        !fmt(lib, sizeof lib, "%s/%s", dir, cfg->runtime_lib) ||
+        !fmt(zip, sizeof zip, "%s/%s", dir, cfg->runtime_zip) ||
+        !fmt(dyn, sizeof dyn, "%s/lib-dynload", dir) || !fmt(deps, sizeof deps, "%s/deps", dir) ||
+        !fmt(boot, sizeof boot, "%s/boot.so", dir)) {
+        fmt(load_error, sizeof load_error, "the FMU's path is too long: %s", dir);
+        return 0;
+    }
+    int major = 0, minor = 0;
+    const char *host = gnu_get_libc_version();
+    if (cfg->glibc_major && (sscanf(host, "%d.%d", &major, &minor) != 2 || major < cfg->glibc_major ||
+                             (major == cfg->glibc_major && minor < cfg->glibc_minor))) {
+        fmt(load_error, sizeof load_error,
+            "the bundled Python of this FMU (%s) needs glibc %d.%d or newer and this host has glibc %s: "
+            "run it on a newer Linux, or set QUADFMU_PYTHON to the prefix (sys.base_prefix) of a CPython "
+            ">= 3.10 with a shared libpython installed here", lib, cfg->glibc_major, cfg->glibc_minor, host);
+        return 0;
+    }
+    if (!cfg->runtime_lib[0] || !cfg->runtime_zip[0] || cfg->n_checked == 0) {
+        fmt(load_error, sizeof load_error, "%s/resources/quadfmu-python.cfg names a bundled Python but not "
+            "its files: " WHAT_TO_DO, root);
+        return 0;
+    }
+    for (int i = 0; i < cfg->n_checked; i++) {
+        char path[PATH_MAX];
+        long long size;
+        unsigned long long hash;
+        fmt(path, sizeof path, "%s/%s", dir, cfg->checked[i]);
+        if (!is_file(path)) {
+            fmt(load_error, sizeof load_error, "the bundled Python of this FMU is incomplete: %s is missing; "
+                WHAT_TO_DO, path);
+            return 0;
+        }
+        if (!file_hash(path, &size, &hash) || size != cfg->checked_size[i] || hash != cfg->checked_hash[i]) {
+            fmt(load_error, sizeof load_error, "the bundled Python of this FMU is damaged: %s differs from the "
+                "file the build recorded; " WHAT_TO_DO, path);
+            return 0;
+        }
+    }
+    if (!dlopen(lib, RTLD_NOW | RTLD_GLOBAL)) {
+        const char *why = dlerror();
+        fmt(load_error, sizeof load_error, "cannot load the bundled libpython %s: %s; " WHAT_TO_DO, lib,
+            why ? why : "unknown error");
+        return 0;
+    }
+    runtime_failed = 1;       /* from here on a failure leaves a libpython in the process: final */
+    void *b = dlopen(boot, RTLD_NOW | RTLD_GLOBAL);
+    BootFn *start = b ? (BootFn *)dlsym(b, "quadfmu_boot") : NULL;
+    if (!start) {
+        const char *why = dlerror();
+        fmt(load_error, sizeof load_error, "cannot load %s: %s; " WHAT_TO_DO, boot, why ? why : "no quadfmu_boot");
+        return 0;
+    }
+    char err[MSG_LEN / 2] = "";
+    if (!start(dir, zip, dyn, deps, err, sizeof err)) {
+        fmt(load_error, sizeof load_error, "the bundled Python in %s did not start (%s); " WHAT_TO_DO, dir, err);
+        return 0;
+    }
+    runtime_failed = 0;
+    return 1;
+}
+
 /* Python for this process: the one already there, or the one to load. 0 and a message on failure. */
 static int ensure_python(const char *root) {
     int (*is_initialized)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
@@ -209,6 +341,10 @@ static int ensure_python(const char *root) {
     read_config(cfg_file, &cfg);
     const char *env = getenv("QUADFMU_PYTHON");
     if (env && !env[0]) env = NULL;
+    if (runtime_failed) {
+        fmt(load_error, sizeof load_error, "%s", runtime_error);
+        return 0;
+    }
 
     if (is_initialized) {
         /* a Python host, or a libpython preloaded by the host: use it */
@@ -221,6 +357,8 @@ static int ensure_python(const char *root) {
                     realpath(info.dli_fname, a) && realpath(cfg.libpython, b) && !strcmp(a, b))
                     set_home(cfg.home);
             }
+        } else {
+            extend_runtime(root, &cfg);
         }
         return 1;
     }
@@ -241,6 +379,10 @@ static int ensure_python(const char *root) {
         } else {
             fmt(lib, sizeof lib, "%s", env);
         }
+    } else if (cfg.runtime[0]) {
+        if (start_runtime(root, &cfg)) return 1;
+        if (runtime_failed) fmt(runtime_error, sizeof runtime_error, "%s", load_error);
+        return 0;
     } else if (cfg.libpython[0]) {
         origin = "the build (resources/quadfmu-python.cfg)";
         fmt(lib, sizeof lib, "%s", cfg.libpython);
