@@ -431,6 +431,8 @@ static int ensure_loaded(void) {
         fmt(load_error, sizeof load_error, "the FMU's path is too long: %s", path);
         return 0;
     }
+    char real_root[PATH_MAX];
+    if (realpath(root, real_root)) fmt(root, sizeof root, "%s", real_root);
 
     if (!ensure_python(root)) return 0;
 

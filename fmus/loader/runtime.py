@@ -314,8 +314,10 @@ def fnv1a64(path: Path) -> int:
 def record_lines(summary: dict, folder: Path) -> str:
     """The lines the runtime adds to ``resources/quadfmu-python.cfg``: where it is, the glibc
     it needs and the size and hash of each of its files."""
+    first = {summary["libpython"]: 0, summary["zip"]: 1, "boot.so": 2}
+    listed = sorted(files(folder), key=lambda rf: (first.get(rf[1].name, 3), rf[0]))
     checked = "".join(f"file={rel[len('resources/' + FOLDER) + 1:]} {f.stat().st_size} {fnv1a64(f):016x}\n"
-                      for rel, f in files(folder))
+                      for rel, f in listed)
     return ("# the bundled runtime (quadfmu build --standalone): used when no Python runs in the\n"
             "# process and QUADFMU_PYTHON is not set; it needs this glibc or newer\n"
             f"runtime={FOLDER}\n"

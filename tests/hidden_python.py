@@ -1,0 +1,87 @@
+"""Run a command on this machine as if no Python were installed on it.
+
+A mount namespace (``unshare --mount --fork``, root only) binds an empty folder over every
+Python prefix (pyenv's root, this interpreter's base and virtual environment,
+``/usr/lib/python3*``, ``/usr/local``) and an empty file over every Python executable and
+shared libpython (``/usr/bin/python3*``, ``/usr/lib/<multiarch>/libpython3*``), and the
+command gets ``PYTHONHOME``, ``PYTHONPATH`` and other ``PYTHON*`` variables that point at
+nonsense (or, given ``poison``, at a folder whose modules must never be imported). The
+command first checks that the building Python's libpython is gone; if it is still there it
+exits 97.
+"""
+from __future__ import annotations
+
+import glob
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+HIDDEN_CHECK_FAILED = 97
+
+
+def _pyenv_root() -> str | None:
+    parts = Path(sys.base_prefix).parts
+    if ".pyenv" in parts:
+        return str(Path(*parts[:parts.index(".pyenv") + 1]))
+    return None
+
+
+def prefixes() -> tuple[list[str], list[str]]:
+    """(folders, files) to hide."""
+    dirs = [d for d in (_pyenv_root(), sys.base_prefix, sys.prefix, "/usr/local") if d]
+    dirs += glob.glob("/usr/lib/python3*")
+    files = glob.glob("/usr/bin/python3*") + glob.glob("/usr/lib/*/libpython3*") + glob.glob("/usr/lib/libpython3*")
+    seen, out = set(), []
+    for d in dirs:
+        d = os.path.realpath(d)
+        if os.path.isdir(d) and d not in seen and not any(d.startswith(s + "/") for s in seen):
+            seen.add(d)
+            out.append(d)
+    targets = sorted({os.path.realpath(f) for f in files if os.path.isfile(f)})
+    return out, [f for f in targets if not any(f.startswith(d + "/") for d in out)]
+
+
+def available() -> str | None:
+    """None when the namespace can be made here, else the one-line reason it cannot."""
+    exe = shutil.which("unshare")
+    if exe is None:
+        return "no unshare command (util-linux)"
+    try:
+        p = subprocess.run([exe, "--mount", "--fork", "true"], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired) as e:
+        return f"unshare --mount failed: {e}"
+    if p.returncode != 0:
+        return f"unshare --mount is not permitted here ({(p.stderr.strip().splitlines() or ['no output'])[-1]})"
+    return None
+
+
+def environment(poison: Path | None = None) -> dict[str, str]:
+    """A clean environment whose PYTHON* variables would mislead an interpreter that read them."""
+    junk = str(poison) if poison else "/nonexistent/python-home"
+    return {"PATH": "/usr/bin:/bin", "PYTHONHOME": junk, "PYTHONPATH": junk, "PYTHONSTARTUP": junk,
+            "PYTHONPLATLIBDIR": "nonsense", "PYTHONEXECUTABLE": junk, "PYTHONUSERBASE": junk,
+            "PYTHONSAFEPATH": "", "PYTHONWARNINGS": "error::nonsense"}
+
+
+def command(cmd: list[str]) -> list[str]:
+    """``cmd`` wrapped so that it runs with every Python of the machine hidden."""
+    dirs, files = prefixes()
+    lib = next((str(p) for p in Path(sys.base_prefix, "lib").glob("libpython3*.so*")), "")
+    script = ["set -e", "mount --make-rprivate / 2>/dev/null || true", 'E=$(mktemp -d)', 'F=$(mktemp)']
+    script += [f'mount --bind "$E" {shlex.quote(d)}' for d in dirs]
+    script += [f'mount --bind "$F" {shlex.quote(f)}' for f in files]
+    if lib:
+        script.append(f"[ -s {shlex.quote(lib)} ] && exit {HIDDEN_CHECK_FAILED} || true")
+    script.append('exec "$@"')
+    return [shutil.which("unshare") or "unshare", "--mount", "--fork", "/bin/sh", "-c", "\n".join(script),
+            "sh", *map(str, cmd)]
+
+
+def run(cmd: list[str], poison: Path | None = None, timeout: float = 300, env_extra: dict | None = None,
+        cwd: Path | None = None) -> subprocess.CompletedProcess:
+    env = environment(poison)
+    env.update(env_extra or {})
+    return subprocess.run(command(cmd), env=env, capture_output=True, text=True, timeout=timeout, cwd=cwd)
