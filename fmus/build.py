@@ -149,8 +149,32 @@ def runtime_modules() -> dict[str, Path]:
 
 
 def _sources() -> list[tuple[str, Path]]:
-    """(path inside the FMU's resources, source) of the runtime modules."""
+    """(path inside the FMU's resources, as in the repository's package ``quadfmu/``, source)
+    of the runtime modules."""
     return sorted((_bundle_path(name, path), path) for name, path in runtime_modules().items())
+
+
+def module_key() -> str:
+    """A key of the code that runs inside the FMUs: the runtime modules and slave scripts."""
+    h = hashlib.sha256()
+    for rel, path in _sources():
+        h.update(rel.encode())
+        h.update(path.read_bytes())
+    for slave in SLAVES.values():
+        h.update(slave.encode())
+        h.update((_HERE / slave).read_bytes())
+    return h.hexdigest()[:12]
+
+
+def package_name() -> str:
+    """The name of the ``quadfmu`` package inside the FMUs of this build: ``quadfmu_<key>``.
+
+    All Python FMUs of a process share one interpreter and one ``sys.modules``, so FMUs of
+    different builds (another version, a patched model) would otherwise run the modules of
+    whichever was loaded first. Under a name of its own build each FMU imports its own
+    modules; FMUs of one build share them. The slave scripts get the key too
+    (``quadfmu_plant_<key>``), since pythonfmu runs each as a top-level module of its name."""
+    return f"{_compile.PACKAGE}_{module_key()}"
 
 
 def _loader_plan() -> tuple[bool, str]:
@@ -167,7 +191,7 @@ def _models_plan(pure: bool) -> tuple[bool, str]:
     """Whether the FMUs will carry compiled models (see :func:`quadfmu.fmus.compile.plan`;
     not when compiling these sources failed before)."""
     ok, why = _compile.plan(pure)
-    if ok and _compile.failed_before():
+    if ok and _compile.failed_before(package_name()):
         return False, "compiling them failed before"
     return ok, why
 
@@ -189,6 +213,7 @@ def content_hash(pure: bool = False, standalone: bool = False) -> str:
     else:
         h.update(b"no loader")
     compiled, _ = _models_plan(pure)
+    h.update(f"package {package_name()}".encode())
     h.update(f"models compiled {_compile.content_key()}".encode() if compiled else b"models pure")
     if standalone:
         h.update(b"standalone")
@@ -199,25 +224,35 @@ def content_hash(pure: bool = False, standalone: bool = False) -> str:
     return h.hexdigest()[:16]
 
 
-def _stage(dest: Path) -> Path:
-    """Copy the runtime modules into dest/quadfmu/, the real package layout."""
+def _stage(dest: Path, package: str) -> Path:
+    """Copy the runtime modules into dest/<package>/, the real package layout, with their
+    imports of ``quadfmu`` renamed to ``package``."""
     for rel, path in _sources():
-        target = dest / rel
+        target = dest / (package + rel[len(_compile.PACKAGE):])
         target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(path, target)
-    return dest / "quadfmu"
+        target.write_text(_compile.rename_package(path.read_text(encoding="utf-8"), package, str(path)),
+                          encoding="utf-8")
+        shutil.copystat(path, target)
+    return dest / package
 
 
-def _stage_compiled(pkg: Path, pure: bool) -> str:
-    """Copy the compiled models beside the staged ``.py`` files (unless ``pure``, or they
-    cannot be had here); returns the one line that says which models the FMUs carry."""
-    folder, why = (None, "--pure") if pure else _compile.ensure_compiled()
+def _compiled_files(package: str, pure: bool) -> tuple[list[tuple[str, Path]], str]:
+    """(path inside the FMU, file) of the compiled models of ``package`` (none when ``pure``,
+    or when they cannot be had here), and the one line that says which models the FMUs carry."""
+    folder, why = (None, "--pure") if pure else _compile.ensure_compiled(package=package)
     if folder is None:
-        return f"quadfmu build: the FMUs carry pure-Python models ({why})"
-    for rel, f in _compile.extensions(folder):
-        shutil.copy2(f, pkg.parent / rel)
-    return (f"quadfmu build: the FMUs carry compiled models (mypyc {_compile.mypyc_version()}, "
+        return [], f"quadfmu build: the FMUs carry pure-Python models ({why})"
+    return ([("resources/" + rel, f) for rel, f in _compile.extensions(folder, package)],
+            f"quadfmu build: the FMUs carry compiled models (mypyc {_compile.mypyc_version()}, "
             f"*{_compile.abi_suffix()}) beside the Python source, which any other Python imports")
+
+
+def _add_stored(fmu: Path, files: list[tuple[str, Path]]) -> None:
+    """Append files to a built FMU, stored as pythonfmu stores its project files."""
+    import zipfile
+    with zipfile.ZipFile(fmu, "a") as zf:
+        for name, f in files:
+            zf.write(f, name)
 
 
 def build_all(out_dir, names=None, loader: bool = True, pure: bool = False,
@@ -250,23 +285,33 @@ def build_all(out_dir, names=None, loader: bool = True, pure: bool = False,
                 print(f"quadfmu build: {e}; the FMUs keep pythonfmu's binary, so a non-Python host "
                       f"needs the environment that `quadfmu host-env` prints", file=sys.stderr)
         record = _loader.python_record()
-        pkg = _stage(tmp / "stage")
-        print(_stage_compiled(pkg, pure), file=sys.stderr)
+        package = package_name()
+        pkg = _stage(tmp / "stage", package)
+        # the compiled models go into each FMU after pythonfmu has built it: the builder
+        # imports the slave script in this process, which must not load them (an extension
+        # module cannot be loaded again once it has been dropped from sys.modules)
+        compiled, line = _compiled_files(package, pure)
+        print(line, file=sys.stderr)
         scripts = tmp / "scripts"
         scripts.mkdir()
+        key = package[len(_compile.PACKAGE) + 1:]
         for name, script in SLAVES.items():
             if names is not None and name not in names:
                 continue
-            shutil.copy2(_HERE / script, scripts / script)
+            own = scripts / f"{Path(script).stem}_{key}.py"
+            own.write_text(_compile.rename_package((_HERE / script).read_text(encoding="utf-8"), package,
+                                                   str(_HERE / script)), encoding="utf-8")
             # the builder imports the script by module name: it must see the staged package
             sys.path.insert(0, str(pkg.parent))
             try:
-                path = FmuBuilder.build_FMU(scripts / script, dest=out / f"{name}.fmu",
+                path = FmuBuilder.build_FMU(own, dest=out / f"{name}.fmu",
                                             project_files=[pkg],
                                             canGetAndSetFMUstate=True, canSerializeFMUstate=True)
             finally:
                 sys.path.remove(str(pkg.parent))
-                sys.modules.pop(Path(script).stem, None)
+                for m in [m for m in sys.modules if m == own.stem or m == package or m.startswith(package + ".")]:
+                    del sys.modules[m]           # the staged copy is deleted after the build
+            _add_stored(Path(path), compiled)
             if loader_so is not None:
                 _loader.install(Path(path), loader_so, record)
             built[name] = Path(path)
@@ -311,7 +356,7 @@ def ensure_built(cache_dir=None, pure: bool = False, standalone: bool = False) -
     Python runtime if ``standalone``), built once per content hash."""
     cache = Path(cache_dir) if cache_dir else default_cache_dir()
     if not pure:
-        _compile.ensure_compiled()          # first, so that the key says what the FMUs carry
+        _compile.ensure_compiled(package=package_name())   # first, so that the key says what the FMUs carry
     target = cache / content_hash(pure, standalone)
     paths = {name: target / f"{name}.fmu" for name in SLAVES}
     if all(p.exists() for p in paths.values()):

@@ -15,6 +15,10 @@ no C compiler, no mypy, or ``--pure``), the same modules run as Python.
   CPython imports the ``.py`` files.
 * :func:`ensure_compiled` caches that folder by the content of the sources, the compiler
   and the ABI, next to the FMU cache.
+* ``package``: the FMUs carry their modules under a name of their own build
+  (``quadfmu_<key>``, see :func:`quadfmu.fmus.build.package_name`), so the build compiles
+  the same sources with their ``quadfmu`` imports renamed (:func:`rename_package`) into
+  that package; in-process runs use the ``quadfmu`` build.
 * :func:`activate` makes this process import the compiled modules (in-process runs, the
   benchmark): a finder for exactly those module names, placed first on ``sys.meta_path``.
   It refuses when a model module has already been imported as Python (a process never
@@ -31,12 +35,14 @@ them, compiles the model loop about twice as fast.
 """
 from __future__ import annotations
 
+import ast
 import hashlib
 import importlib.abc
 import importlib.machinery
 import importlib.metadata
 import importlib.util
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -56,9 +62,34 @@ MODULES = (
     "quadfmu.controllers.reference",
     "quadfmu.controllers.baselines",
 )
+#: the package the sources are written for
+PACKAGE = "quadfmu"
 #: mypyc's shared library of the group (all modules' code; each module is a small shim)
 GROUP = "quadfmu.models"
 SHARED = GROUP + "__mypyc"
+
+_IMPORT = re.compile(r"(?m)^(\s*(?:from|import)\s+)quadfmu(?=[.\s])")
+
+
+def rename_package(source: str, package: str, where: str = "<source>") -> str:
+    """A module's source with every absolute import of ``quadfmu`` (``import quadfmu.x``,
+    ``from quadfmu.x import y``, ``from quadfmu import y``) importing ``package`` instead.
+    Raises ValueError if an import of ``quadfmu`` is left (one the rewrite does not know)."""
+    if package == PACKAGE:
+        return source
+    out = _IMPORT.sub(lambda m: m.group(1) + package, source)
+    for node in ast.walk(ast.parse(out, where)):
+        names = [a.name for a in node.names] if isinstance(node, ast.Import) else \
+            [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else []
+        bad = [n for n in names if n == PACKAGE or n.startswith(PACKAGE + ".")]
+        if bad:
+            raise ValueError(f"{where}: line {node.lineno}: cannot rename the import of {bad[0]}")
+    return out
+
+
+def renamed(module: str, package: str) -> str:
+    """``quadfmu.plant.dynamics`` as it is called in ``package``."""
+    return package + module[len(PACKAGE):] if module == PACKAGE or module.startswith(PACKAGE + ".") else module
 #: C flags: no contraction of a * b + c into an FMA, so results round as in CPython
 CFLAGS = "-O2 -ffp-contract=off"
 #: the environment variable that keeps a process on the pure-Python models
@@ -101,9 +132,9 @@ def _read_files() -> dict[str, Path]:
     return {rel: _package_dir(pkg) / name for rel, (pkg, name) in _READ.items()}
 
 
-def _extension_path(module: str) -> str:
-    """Where a module's extension goes, relative to the folder that holds ``quadfmu/``."""
-    return "/".join(module.split(".")) + abi_suffix()
+def _extension_path(module: str, package: str = PACKAGE) -> str:
+    """Where a module's extension goes, relative to the folder that holds the package."""
+    return "/".join(renamed(module, package).split(".")) + abi_suffix()
 
 
 def mypyc_version() -> str | None:
@@ -169,23 +200,24 @@ ignore_errors = True
 """
 
 
-def _stage(dest: Path) -> list[str]:
-    """The package layout mypyc needs (quadfmu/, quadfmu/paper, plant/, controllers/);
-    returns the files to compile, relative to dest."""
+def _stage(dest: Path, package: str = PACKAGE) -> list[str]:
+    """The package layout mypyc needs (<package>/, paper, plant/, controllers/), imports
+    renamed to ``package``; returns the files to compile, relative to dest."""
     copies = _read_files()
     files = []
     for module in MODULES:
         rel = "/".join(module.split(".")) + ".py"
         copies[rel] = source_file(module)
-        files.append(rel)
+        files.append(package + rel[len(PACKAGE):])
     for rel, src in copies.items():
-        (dest / rel).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(src, dest / rel)
+        target = dest / (package + rel[len(PACKAGE):])
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_text(rename_package(src.read_text(encoding="utf-8"), package, str(src)), encoding="utf-8")
     return files
 
 
-def compile_models(out: Path) -> Path:
-    """Compile :data:`MODULES` into ``out`` (``out/quadfmu/...``); returns ``out``. Raises
+def compile_models(out: Path, package: str = PACKAGE) -> Path:
+    """Compile :data:`MODULES` into ``out`` (``out/<package>/...``); returns ``out``. Raises
     :class:`CompileUnavailable` with a one-line reason when it cannot."""
     ok, why = plan()
     if not ok:
@@ -193,9 +225,9 @@ def compile_models(out: Path) -> Path:
     out = Path(out)
     with tempfile.TemporaryDirectory(prefix="quadfmu_mypyc_") as tmp:
         work = Path(tmp)
-        files = _stage(work)
-        (work / "setup.py").write_text(_SETUP.format(group=GROUP))
-        (work / "mypy.ini").write_text(_MYPY_INI)
+        files = _stage(work, package)
+        (work / "setup.py").write_text(_SETUP.format(group=renamed(GROUP, package)))
+        (work / "mypy.ini").write_text(_MYPY_INI.replace("[mypy-quadfmu.", f"[mypy-{package}."))
         env = dict(os.environ)
         env["CFLAGS"] = CFLAGS + (" " + env["CFLAGS"] if env.get("CFLAGS") else "")
         env["MYPY_CACHE_DIR"] = str(work / ".mypy_cache")
@@ -206,7 +238,7 @@ def compile_models(out: Path) -> Path:
             p = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True, timeout=900)
         except (OSError, subprocess.TimeoutExpired) as e:
             raise CompileUnavailable(f"mypyc could not run: {e}") from None
-        built = [_extension_path(m) for m in MODULES] + [_extension_path(SHARED)]
+        built = [_extension_path(m, package) for m in MODULES + (SHARED,)]
         missing = [b for b in built if not (work / b).is_file()]
         if p.returncode != 0 or missing:
             lines = [l for l in (p.stdout + p.stderr).strip().splitlines() if l.strip()]
@@ -218,10 +250,10 @@ def compile_models(out: Path) -> Path:
     return out
 
 
-def extensions(folder: Path) -> list[tuple[str, Path]]:
-    """(path relative to the folder that holds ``quadfmu/``, file) of every compiled file."""
+def extensions(folder: Path, package: str = PACKAGE) -> list[tuple[str, Path]]:
+    """(path relative to the folder that holds the package, file) of every compiled file."""
     folder = Path(folder)
-    rels = [_extension_path(m) for m in MODULES] + [_extension_path(SHARED)]
+    rels = [_extension_path(m, package) for m in MODULES + (SHARED,)]
     return [(r, folder / r) for r in rels]
 
 
@@ -230,24 +262,29 @@ def cache_dir() -> Path:
     return default_cache_dir() / "models"
 
 
-def ensure_compiled(cache: Path | None = None) -> tuple[Path | None, str]:
+def _key(package: str) -> str:
+    return content_key() if package == PACKAGE else f"{content_key()}-{package}"
+
+
+def ensure_compiled(cache: Path | None = None, package: str = PACKAGE) -> tuple[Path | None, str]:
     """The folder of the compiled models for the present sources (compiled once per
-    :func:`content_key`), or None and the one-line reason they are not there. A failed
-    compilation is remembered in the cache, so it is not retried for the same sources."""
+    :func:`content_key` and package name), or None and the one-line reason they are not
+    there. A failed compilation is remembered in the cache, so it is not retried for the same
+    sources."""
     ok, why = plan()
     if not ok:
         return None, why
     base = Path(cache) if cache else cache_dir()
-    target = base / content_key()
+    target = base / _key(package)
     failed = target.with_suffix(".failed")
-    if all(f.is_file() for _, f in extensions(target)):
+    if all(f.is_file() for _, f in extensions(target, package)):
         return target, ""
     if failed.is_file():
         return None, failed.read_text().strip()
     base.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix="partial_", dir=base))
     try:
-        compile_models(tmp)
+        compile_models(tmp, package)
         try:
             os.replace(tmp, target)              # atomic: a folder is complete or absent
         except OSError:
@@ -257,14 +294,14 @@ def ensure_compiled(cache: Path | None = None) -> tuple[Path | None, str]:
         return None, str(e)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    if not all(f.is_file() for _, f in extensions(target)):
+    if not all(f.is_file() for _, f in extensions(target, package)):
         return None, f"{target} is incomplete; delete it to compile again"
     return target, ""
 
 
-def failed_before() -> bool:
+def failed_before(package: str = PACKAGE) -> bool:
     """Whether compiling the present sources failed before (remembered in the cache)."""
-    return (cache_dir() / content_key()).with_suffix(".failed").is_file()
+    return (cache_dir() / _key(package)).with_suffix(".failed").is_file()
 
 
 # ------------------------------------------------------------------ in-process use

@@ -1,7 +1,7 @@
 """Soak test of clean exits, run by hand (a short version runs in the suite).
 
     python -m tests.soak [--runs 100] [--scenario scenarios/bias-xz.toml] [--jobs 2]
-                         [--fuzz 10000] [--c-host 0] [--fmucheck 0] [--tools DIR]
+                         [--fuzz 10000] [--c-host 0] [--fmucheck 0] [--standalone 0] [--tools DIR]
                          [--quadfmu CMD] [--json FILE]
 
 From the repository root (``python tests/soak.py`` works too). Four parts, each left out
@@ -24,6 +24,13 @@ with a count of 0:
     FMUComplianceChecker (``fmuCheck.linux64`` in ``--tools``, default $QUADFMU_TOOLS or ../shared/tools; not a
     project dependency) checks each FMU N times (``-h 0.01 -s 2``) in that clean
     environment: exit code 0 and no error or warning reported, every time.
+
+``--standalone N``
+    the standalone FMUs (``quadfmu build --standalone``) with every Python of the machine
+    hidden (a mount namespace, see tests/hidden_python.py; root only) and ``PYTHON*``
+    variables pointing at modules that raise: FMUComplianceChecker and fmusim (in
+    ``--tools``) run each FMU N times (``-h 0.01 -s 2``; fmusim to 2 s), exit code 0 every
+    time and no error or warning reported.
 
 Prints one line per part and a summary; exits 0 when every part passed, 1 otherwise.
 """
@@ -173,6 +180,50 @@ def soak_fmucheck(n: int, tools: Path) -> dict:
             "seconds": round(time.perf_counter() - t0, 1)}
 
 
+def soak_standalone(n: int, tools: Path) -> dict:
+    """n runs of each checker on each standalone FMU with every Python of the machine hidden."""
+    from quadfmu.fmus import build
+    from tests import hidden_python
+
+    why = hidden_python.available()
+    checkers = [tools / "fmuCheck.linux64", tools / "fmusim"]
+    missing = [str(c) for c in checkers if not c.is_file()]
+    if why or missing:
+        return {"part": "standalone", "runs": 0, "passed": False, "skipped": why or f"{missing} not found"}
+    fmus = build.ensure_built(standalone=True)
+    t0 = time.perf_counter()
+    per: dict[str, dict] = {}
+    with tempfile.TemporaryDirectory(prefix="quadfmu-soak-sa-") as tmp:
+        tmp = Path(tmp)
+        poison = tmp / "poison"
+        for name in ("math.py", "encodings/__init__.py", "quadfmu/__init__.py", "site.py"):
+            (poison / name).parent.mkdir(parents=True, exist_ok=True)
+            (poison / name).write_text("raise ImportError('imported from the host environment')\n")
+        for name, path in fmus.items():
+            for tool in ("fmucheck", "fmusim"):
+                codes: dict[int, int] = {}
+                clean = 0
+                for _ in range(n):
+                    log = tmp / "log.txt"
+                    log.unlink(missing_ok=True)
+                    if tool == "fmucheck":
+                        cmd = [checkers[0], "-h", "0.01", "-s", "2", "-o", tmp / "out.csv", "-e", log, path]
+                    else:
+                        cmd = [checkers[1], "--interface-type", "cs", "--stop-time", "2", "--output-interval",
+                               "0.01", "--output-file", tmp / "out.csv", path]
+                    p = hidden_python.run(cmd, poison=poison, timeout=300)
+                    codes[p.returncode] = codes.get(p.returncode, 0) + 1
+                    if tool == "fmucheck":
+                        text = log.read_text(errors="replace") if log.is_file() else ""
+                        clean += "\t0 Warning(s)" in text and "\t0 Error(s)" in text
+                    else:
+                        clean += p.returncode == 0 and not any(c in p.stderr for c in CORRUPTION)
+                per[f"{name} {tool}"] = {"exit_codes": codes, "clean_reports": clean}
+    ok = all(set(v["exit_codes"]) == {0} and v["clean_reports"] == n for v in per.values())
+    return {"part": "standalone", "runs": n, "fmus": per, "passed": ok and n > 0,
+            "seconds": round(time.perf_counter() - t0, 1)}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m tests.soak", description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=100, help="repeated quadfmu runs (default 100)")
@@ -181,13 +232,15 @@ def main(argv=None) -> int:
     ap.add_argument("--c-host", type=int, default=0, help="repeated C host runs of all seven FMUs (default 0)")
     ap.add_argument("--fmucheck", type=int, default=0,
                     help="repeated FMUComplianceChecker runs per FMU (default 0)")
+    ap.add_argument("--standalone", type=int, default=0,
+                    help="repeated fmuCheck and fmusim runs per standalone FMU with no Python visible (default 0)")
     ap.add_argument("--tools", type=Path, default=Path(os.environ.get("QUADFMU_TOOLS", ROOT.parent / "shared" / "tools")),
                     help="folder of fmuCheck.linux64 (default: %(default)s)")
     ap.add_argument("--jobs", type=int, default=2, help="processes in parallel (default 2)")
     ap.add_argument("--quadfmu", default=None, help="the quadfmu command to soak (default: this Python's)")
     ap.add_argument("--json", type=Path, default=None, help="also write the results to this file")
     args = ap.parse_args(argv)
-    if min(args.runs, args.fuzz, args.c_host, args.fmucheck) < 0:
+    if min(args.runs, args.fuzz, args.c_host, args.fmucheck, args.standalone) < 0:
         print("soak: counts must be >= 0", file=sys.stderr)
         return 2
     if args.runs and not args.scenario.is_file():
@@ -220,6 +273,18 @@ def main(argv=None) -> int:
         else:
             summary = ", ".join(f"{k} {v['exit_codes']}" for k, v in r["fmus"].items())
             print(f"fmucheck: {r['runs']} runs per FMU in env -i, exit codes: {summary} ({r['seconds']} s)")
+        parts.append(r)
+    if args.standalone:
+        r = soak_standalone(args.standalone, args.tools)
+        if "skipped" in r:
+            print(f"standalone: skipped: {r['skipped']}")
+        else:
+            bad = {k: v for k, v in r["fmus"].items() if set(v["exit_codes"]) != {0} or v["clean_reports"] != r["runs"]}
+            print(f"standalone: {r['runs']} runs of fmuCheck and of fmusim per FMU with no Python visible, "
+                  f"{len(r['fmus']) * r['runs']} runs in all, {sum(sum(v['exit_codes'].values()) - v['exit_codes'].get(0, 0) for v in r['fmus'].values())} "
+                  f"non-zero exits, {len(bad)} FMU/checker pairs not clean ({r['seconds']} s)")
+            for k, v in bad.items():
+                print(f"  {k}: exit codes {v['exit_codes']}, clean reports {v['clean_reports']}")
         parts.append(r)
     ok = all(p["passed"] for p in parts)
     print("soak: PASSED" if ok else "soak: FAILED")
