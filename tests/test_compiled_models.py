@@ -71,16 +71,17 @@ def test_compiled_and_pure_runs_of_every_shipped_scenario_record_the_same_number
 
 def test_each_fmu_carries_the_compiled_models_beside_their_source(compiled_folder, quad_fmus, tmp_path):
     path = quad_fmus["QuadPlant"]
+    pkg = build.package_name()
     with zipfile.ZipFile(path) as zf:
         names = set(zf.namelist())
         zf.extractall(tmp_path)
     for module in _compile.MODULES:
-        stem = "resources/" + "/".join(module.split("."))
+        stem = "resources/" + "/".join(_compile.renamed(module, pkg).split("."))
         assert stem + ".py" in names, module                      # the fallback of any other Python
         assert stem + _compile.abi_suffix() in names, module
-    assert "resources/" + "/".join(_compile.SHARED.split(".")) + _compile.abi_suffix() in names
-    # only these are not Python source under resources/quadfmu
-    binaries = {n for n in names if n.startswith("resources/quadfmu/") and not n.endswith(".py")}
+    assert "resources/" + "/".join(_compile.renamed(_compile.SHARED, pkg).split(".")) + _compile.abi_suffix() in names
+    # only these are not Python source under resources/<the build's package>
+    binaries = {n for n in names if n.startswith(f"resources/{pkg}/") and not n.endswith(".py")}
     assert len(binaries) == len(_compile.MODULES) + 1, sorted(binaries)
 
     # a bare interpreter (-I -S: no site-packages, so no mypy) with only resources/ on the path,
@@ -88,8 +89,8 @@ def test_each_fmu_carries_the_compiled_models_beside_their_source(compiled_folde
     # plant steps as the pure-Python plant of this process does
     code = (
         "import sys, json; sys.path.insert(0, sys.argv[1])\n"
-        "import quadfmu.plant.dynamics as d, quadfmu.controllers.position as p\n"
-        "import quadfmu.controllers.reference as r, quadfmu.controllers.attitude as a\n"
+        f"import {pkg}.plant.dynamics as d, {pkg}.controllers.position as p\n"
+        f"import {pkg}.controllers.reference as r, {pkg}.controllers.attitude as a\n"
         "P = d.QuadrotorPlant(p0=(0.1, -0.2, -1.0), w0=(0.3, -0.1, 0.2))\n"
         "for k in range(50): P.step(0.01, 5.5 + 0.01 * k, (1e-3, -2e-3, 5e-4))\n"
         "mods = {m: (type(x.__spec__.loader).__name__, getattr(x, '__file__', None))\n"
@@ -103,6 +104,7 @@ def test_each_fmu_carries_the_compiled_models_beside_their_source(compiled_folde
     got = json.loads(out.stdout)
     for module in _compile.MODULES[:3] + ("quadfmu.controllers.position", "quadfmu.controllers.reference",
                                           "quadfmu.controllers.attitude"):
+        module = _compile.renamed(module, pkg)
         assert got["mods"][module][0] == "ExtensionFileLoader", (module, got["mods"][module])
     foreign = {m for m, (_, f) in got["mods"].items()
                if f and not (f.startswith(str(res)) or f.startswith(sys.base_prefix))}
@@ -145,7 +147,7 @@ def test_another_cpython_imports_the_python_source_the_fmu_carries(compiled_fold
     with zipfile.ZipFile(quad_fmus["QuadPlant"]) as zf:
         zf.extractall(tmp_path)
     code = ("import sys; sys.path.insert(0, sys.argv[1])\n"
-            "import quadfmu.plant.dynamics as d\n"
+            f"import {build.package_name()}.plant.dynamics as d\n"
             "P = d.QuadrotorPlant(p0=(0.1, -0.2, -1.0), w0=(0.3, -0.1, 0.2))\n"
             "for k in range(50): P.step(0.01, 5.5 + 0.01 * k, (1e-3, -2e-3, 5e-4))\n"
             "print(type(d.__spec__.loader).__name__, repr(P.state()))\n")
@@ -167,7 +169,8 @@ def test_a_pure_build_says_so_and_carries_no_extension(tmp_path, capfd):
     lines = [l for l in err.splitlines() if "models" in l and l.startswith("quadfmu build:")]
     assert len(lines) == 1 and "pure-Python models" in lines[0] and "--pure" in lines[0], err
     with zipfile.ZipFile(built["QuadReference"]) as zf:
-        assert not [n for n in zf.namelist() if n.startswith("resources/quadfmu/") and not n.endswith(".py")]
+        assert not [n for n in zf.namelist() if n.startswith(f"resources/{build.package_name()}/")
+                    and not n.endswith(".py")]
     assert build.content_hash(pure=True) != build.content_hash(pure=False) or not _compile.plan()[0]
 
 

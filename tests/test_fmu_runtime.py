@@ -10,6 +10,7 @@ builder's.
 from __future__ import annotations
 
 import ast
+import re
 import sys
 import zipfile
 from pathlib import Path
@@ -99,20 +100,40 @@ def test_the_slaves_reach_only_bundled_modules_and_the_standard_library(unpacked
     for name, resources in unpacked.items():
         seen, foreign = _reach(resources)
         assert not foreign, f"{name}: the slave reaches {sorted(foreign)}"
-        assert "pythonfmu.fmi2slave" in seen and any(m.startswith("quadfmu.") for m in seen), sorted(seen)
+        assert "pythonfmu.fmi2slave" in seen and any(m.startswith(build.package_name() + ".") for m in seen), \
+            sorted(seen)
 
 
 def test_every_fmu_bundles_exactly_the_quadfmu_modules_some_slave_reaches(unpacked):
+    package = build.package_name()
     reached = set()
     bundles = {}
     for name, resources in unpacked.items():
         seen, _ = _reach(resources)
-        reached |= {m for m in seen if m.split(".")[0] == "quadfmu"}
-        bundles[name] = {m for m in _modules(resources) if m.split(".")[0] == "quadfmu"}
+        reached |= {m for m in seen if m.split(".")[0] == package}
+        bundles[name] = {m for m in _modules(resources) if m.split(".")[0] == package}
     first = next(iter(bundles.values()))
     assert all(b == first for b in bundles.values()), "the FMUs carry different quadfmu modules"
     assert first == reached, (sorted(first - reached), sorted(reached - first))
-    assert "quadfmu.fmus.build" not in first and "quadfmu.fmus.interface" not in first
+    assert f"{package}.fmus.build" not in first and f"{package}.fmus.interface" not in first
+
+
+def test_each_fmu_imports_its_modules_under_its_builds_name_only(unpacked):
+    """FMUs of different builds share one interpreter in a process: no module inside an FMU
+    imports ``quadfmu`` (whichever was loaded first), only the package of its own build, whose
+    name carries a key of the bundled code; the slave module carries the same key."""
+    package = build.package_name()
+    assert re.fullmatch(r"quadfmu_[0-9a-f]{12}", package), package
+    for name, resources in unpacked.items():
+        tops = {p.name for p in resources.iterdir() if p.is_dir() and p.name.startswith("quadfmu")}
+        assert tops == {package}, (name, tops)
+        slave = (resources / "slavemodule.txt").read_text().strip()
+        assert slave.endswith("_" + package.split("_", 1)[1]), (name, slave)
+        for f in resources.rglob("*.py"):
+            for mod, _ in _imports(f, ".".join(f.relative_to(resources).with_suffix("").parts)):
+                top = mod.split(".")[0]
+                assert top != "quadfmu", f"{name}: {f.relative_to(resources)} imports {mod}"
+                assert not top.startswith("quadfmu_") or top == package or f.parent == resources, (name, f, mod)
 
 
 def test_the_only_binaries_in_resources_are_compiled_models_beside_their_source(unpacked):
@@ -121,14 +142,15 @@ def test_the_only_binaries_in_resources_are_compiled_models_beside_their_source(
     imports), plus mypyc's one shared library; nothing else in resources/ is not Python."""
     from quadfmu.fmus import compile as _compile
     suffix = _compile.abi_suffix()
-    expected = {"/".join(m.split(".")) + suffix for m in _compile.MODULES + (_compile.SHARED,)}
+    package = build.package_name()
+    expected = {"/".join(_compile.renamed(m, package).split(".")) + suffix for m in _compile.MODULES + (_compile.SHARED,)}
     for name, resources in unpacked.items():
         other = sorted(str(f.relative_to(resources)) for f in resources.rglob("*")
                        if f.is_file() and f.suffix not in (".py", ".txt", ".cfg")
                        and "pythonfmu" not in f.relative_to(resources).parts)
         assert other in ([], sorted(expected)), (name, other)
         for rel in other:
-            if not rel.startswith("/".join(_compile.SHARED.split("."))):
+            if not rel.startswith("/".join(_compile.renamed(_compile.SHARED, package).split("."))):
                 assert (resources / (rel[:-len(suffix)] + ".py")).is_file(), (name, rel)
 
 
