@@ -44,10 +44,11 @@ def _builder():
 
 def built_fmus(standalone: bool = False):
     """Model name -> .fmu path of the quadfmu FMUs, built once per content (cached), with
-    their own Python runtime if ``standalone``. The FMUs run in this process with this
-    process's models: the compiled ones when present."""
+    their own Python runtime if ``standalone``. The FMUs run the models they carry (under
+    their build's package name); this process's own model modules, for what it runs
+    in-process, are the compiled ones when present."""
     b = _builder()
-    fmus = _standalone_build(lambda: b.ensure_built(standalone=standalone))
+    fmus = _standalone_build(lambda: b.ensure_built(standalone=True)) if standalone else b.ensure_built()
     b.use_compiled_models()
     return fmus
 

@@ -7,8 +7,15 @@ interpreter), pythonfmu's Python package (pythonfmu bundles it) and the
 (:func:`runtime_modules`): the models of ``plant`` and ``controllers`` and the
 adapters of ``fmus``, nothing else (not this builder). They need only the
 standard library, so the host needs a CPython >= 3.10 with a shared libpython
-and no packages. Every FMU carries the same set, since the first FMU a process
-loads provides the ``quadfmu`` package for all of them.
+and no packages (or none at all: ``standalone``). Every FMU carries the same set.
+Inside the FMUs the package is called ``quadfmu_<key>`` (:func:`package_name`, a key of
+the bundled code) and the slave scripts ``<script>_<key>``, their imports rewritten at
+build time (the sources in the repository are unchanged): all Python FMUs of a process
+share one interpreter, and FMUs of different builds each import their own modules.
+
+With ``standalone`` (``quadfmu build --standalone``) each FMU also carries this
+CPython's runtime (:mod:`quadfmu.fmus.loader.runtime`, docs/standalone.md), which the
+loader starts, isolated, in a host process that has no Python.
 
 With a C compiler on the build machine, each FMU's Linux binary is quadfmu's
 loader (:mod:`quadfmu.fmus.loader`), which loads libpython itself, so that a
@@ -377,8 +384,8 @@ def use_compiled_models() -> str:
     """Make this process import the compiled models (compiling them once per content) when
     they can be had and no model module has been imported yet; ``QUADFMU_PURE=1`` keeps it on
     the pure-Python ones. Returns ``"compiled"`` or ``"pure"``, what the process now uses.
-    (An FMU that a Python master loads into its own process runs that process's quadfmu
-    modules: all Python FMUs of a process share one interpreter.)"""
+    (An FMU that a Python master loads into its own process runs the modules it carries,
+    under its build's package name: compiled where it carries them for this CPython.)"""
     if os.environ.get(_compile.PURE_ENV, "") != "1" and not _compile.imported_models():
         folder, _ = _compile.ensure_compiled()
         _compile.activate(folder)

@@ -11,12 +11,14 @@ exits 97.
 """
 from __future__ import annotations
 
+import atexit
 import glob
 import os
 import shlex
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 HIDDEN_CHECK_FAILED = 97
@@ -66,13 +68,28 @@ def environment(poison: Path | None = None) -> dict[str, str]:
             "PYTHONSAFEPATH": "", "PYTHONWARNINGS": "error::nonsense"}
 
 
+_EMPTY: list[Path] = []
+
+
+def _empty() -> tuple[Path, Path]:
+    """An empty folder and an empty file to bind over what is hidden (made once per process)."""
+    if not _EMPTY:
+        d = Path(tempfile.mkdtemp(prefix="quadfmu-hidden-"))
+        (d / "dir").mkdir()
+        (d / "file").write_text("")
+        atexit.register(shutil.rmtree, d, True)
+        _EMPTY.append(d)
+    return _EMPTY[0] / "dir", _EMPTY[0] / "file"
+
+
 def command(cmd: list[str]) -> list[str]:
     """``cmd`` wrapped so that it runs with every Python of the machine hidden."""
     dirs, files = prefixes()
+    empty_dir, empty_file = _empty()
     lib = next((str(p) for p in Path(sys.base_prefix, "lib").glob("libpython3*.so*")), "")
-    script = ["set -e", "mount --make-rprivate / 2>/dev/null || true", 'E=$(mktemp -d)', 'F=$(mktemp)']
-    script += [f'mount --bind "$E" {shlex.quote(d)}' for d in dirs]
-    script += [f'mount --bind "$F" {shlex.quote(f)}' for f in files]
+    script = ["set -e", "mount --make-rprivate / 2>/dev/null || true"]
+    script += [f"mount --bind {shlex.quote(str(empty_dir))} {shlex.quote(d)}" for d in dirs]
+    script += [f"mount --bind {shlex.quote(str(empty_file))} {shlex.quote(f)}" for f in files]
     if lib:
         script.append(f"[ -s {shlex.quote(lib)} ] && exit {HIDDEN_CHECK_FAILED} || true")
     script.append('exec "$@"')

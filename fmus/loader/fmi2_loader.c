@@ -12,9 +12,17 @@
  *   2. otherwise loads a libpython with RTLD_GLOBAL, so that pythonfmu's library and the
  *      extension modules Python loads later (math, ...) find its symbols: the one named by
  *      the environment variable QUADFMU_PYTHON (an installation prefix, sys.base_prefix, or
- *      the path of a libpython3.X.so), else the one the build recorded in
- *      resources/quadfmu-python.cfg; and sets PYTHONHOME for the interpreter's start-up
- *      unless the host has set it (it is restored once the interpreter runs);
+ *      the path of a libpython3.X.so); else, in a standalone FMU, the runtime it carries
+ *      (resources/quadfmu-runtime/, named in resources/quadfmu-python.cfg): the loader
+ *      compares the glibc it needs with gnu_get_libc_version(), checks the size and
+ *      FNV-1a hash of each of its files against the record, loads its libpython and its
+ *      boot.so, whose quadfmu_boot starts the interpreter isolated (boot.c); a failure
+ *      there is final for the process (one message, fmi2Instantiate returns NULL), and a
+ *      further standalone FMU in a process whose interpreter a runtime started puts its
+ *      runtime's modules on the path too; else the Python the build recorded in
+ *      resources/quadfmu-python.cfg. For QUADFMU_PYTHON and the recorded Python it sets
+ *      PYTHONHOME for the interpreter's start-up unless the host has set it (it is
+ *      restored once the interpreter runs);
  *   3. loads pythonfmu's library and forwards every fmi2 call to it.
  *
  * fmi2GetTypesPlatform and fmi2GetVersion answer without Python.
@@ -26,7 +34,8 @@
  * be unloaded earlier (its C++ unique symbols make it NODELETE). This loader therefore
  * registers an exit handler after loading it, which runs before the static destructor and
  * calls pythonfmu's own finalizePythonInterpreter: the interpreter is finalized (only by
- * the library that started it) and the later destructors find an empty pointer. The loader
+ * the library that started it) and the later destructors find an empty pointer. An
+ * interpreter that a bundled runtime started is not finalized: the process ends with it. The loader
  * is linked with -z nodelete, so that this handler only ever runs at process exit.
  */
 #define _GNU_SOURCE

@@ -1,9 +1,14 @@
-"""Time from fmi2Instantiate to the end of the first fmi2DoStep in a fresh C host process,
-run by hand (not a test: timings are never asserted):
+"""The figures of docs/standalone.md, run by hand (not a test: timings are never asserted):
 
-    python -m tests.first_step [--repeat 7]
+    python -m tests.standalone_figures [--repeat 7]
 
-For each of the lemniscate's four FMUs, in the normal build (a clean environment, ``env -i
+Sizes: each standalone FMU's size, and how its compressed bytes split into the bundled
+libpython, the standard-library zip, the extension modules (lib-dynload/ and deps/), the
+models (the build's quadfmu package, source and compiled) and the rest (pythonfmu's
+binaries, its Python package, the loader, the model description).
+
+Start-up: the time from fmi2Instantiate to the end of the first fmi2DoStep in a fresh C
+host process. For each of the lemniscate's four FMUs, in the normal build (a clean environment, ``env -i
 PATH=/usr/bin:/bin``: the loader loads the recorded Python) and in the standalone build
 (every Python of the machine hidden, see tests/hidden_python.py: the loader starts the
 bundled one), ``tests/c_host/fmi_first_step.c`` (compiled with gcc) is started ``--repeat``
@@ -25,8 +30,30 @@ HERE = Path(__file__).resolve().parent
 FOUR = ("QuadPlant", "QuadReference", "QuadPositionController", "QuadAttitudeController")
 
 
+def sizes(fmu: Path) -> dict[str, int]:
+    """Compressed bytes of a standalone FMU by part (see the module's doc)."""
+    from quadfmu.fmus.loader import runtime
+    out = dict.fromkeys(("libpython", "zip", "extensions", "models", "rest"), 0)
+    folder = f"resources/{runtime.FOLDER}/"
+    with zipfile.ZipFile(fmu) as zf:
+        for item in zf.infolist():
+            n = item.filename
+            if n.startswith(folder + "libpython"):
+                key = "libpython"
+            elif n.startswith(folder) and n.endswith(".zip"):
+                key = "zip"
+            elif n.startswith(folder + "lib-dynload/") or n.startswith(folder + "deps/"):
+                key = "extensions"
+            elif n.startswith("resources/quadfmu_") and "/" in n[len("resources/"):]:
+                key = "models"
+            else:
+                key = "rest"
+            out[key] += item.compress_size
+    return out
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m tests.first_step", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m tests.standalone_figures", description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=7, help="fresh processes per FMU and build (default 7)")
     args = ap.parse_args(argv)
     import fmpy
@@ -45,12 +72,21 @@ def main(argv=None) -> int:
         builds["standalone"] = build.ensure_built(standalone=True)
     else:
         print(f"first_step: standalone build left out: {why}")
+    if "standalone" in builds:
+        print("| FMU | size [MB] | libpython | stdlib zip | extension modules | models | rest |")
+        print("|---|---|---|---|---|---|---|")
+        for name, path in builds["standalone"].items():
+            parts = sizes(path)
+            print(f"| {name} | {path.stat().st_size / 1e6:.2f} | " +
+                  " | ".join(f"{parts[k] / 1e6:.2f}" for k in ("libpython", "zip", "extensions", "models", "rest")) +
+                  " |")
+        print()
     with tempfile.TemporaryDirectory(prefix="quadfmu-first-step-") as tmp:
         tmp = Path(tmp)
         exe = tmp / "fmi_first_step"
         subprocess.run([gcc, "-std=c99", "-O2", f"-I{Path(fmpy.__file__).parent / 'c-code'}", "-o", str(exe),
                         str(HERE / "c_host" / "fmi_first_step.c"), "-ldl"], check=True)
-        print(f"| FMU | build | median [ms] | min .. max [ms] | runs |")
+        print("| FMU | build | fmi2Instantiate to first doStep, median [ms] | min .. max [ms] | runs |")
         print("|---|---|---|---|---|")
         for name in FOUR:
             for kind, fmus in builds.items():
