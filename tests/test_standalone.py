@@ -188,3 +188,25 @@ def test_broken_or_missing_runtime_and_an_old_glibc_fail_at_instantiate_with_one
     # and the intact FMU instantiates in the same conditions
     lines, logs = _probe_instantiate(probe, src, tmp_path / "intact", poison)
     assert "instantiate ok" in lines, lines
+
+
+def test_without_what_a_standalone_build_needs_the_command_says_which_in_one_line(tmp_path, monkeypatch, capsys):
+    from quadfmu import cli
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    monkeypatch.setenv("PATH", str(tmp_path))            # no cc, gcc or clang either
+    assert cli.main(["build", "--standalone", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot build standalone FMUs" in err[0] and "C compiler" in err[0], err
+    assert not (tmp_path / "out").exists() or not list((tmp_path / "out").iterdir())
+
+
+def test_export_ssp_standalone_puts_the_standalone_fmus_in_the_archive(standalone_fmus, tmp_path):
+    from quadfmu import cli
+    out = tmp_path / "lemniscate.ssp"
+    assert cli.main(["export-ssp", str(LEMNISCATE), "--standalone", "--out", str(out)]) == 0
+    with zipfile.ZipFile(out) as zf:
+        fmus = [n for n in zf.namelist() if n.startswith("resources/") and n.endswith(".fmu")]
+        assert len(fmus) == 4, fmus
+        built = {p.read_bytes() for p in standalone_fmus.values()}
+        for n in fmus:
+            assert zf.read(n) in built, n                  # the very standalone FMUs, runtime included
