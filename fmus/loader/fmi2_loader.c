@@ -276,8 +276,11 @@ static void extend_runtime(const char *root, const Config *cfg) {
         extend(zip, dyn);
 }
 
-/* start the FMU's own Python (resources/<runtime>/): 0 and a message on failure */
-static int start_runtime(const char *root, const Config *cfg) {
+/* start the FMU's own Python (resources/<runtime>/): 0 and a message on failure. With
+   have_lib, a libpython is in the process already (preloaded, or loaded by an FMU whose
+   runtime then failed) but no interpreter runs: it is started isolated with this runtime's
+   modules if it is the runtime's Python version (a second libpython would not work) */
+static int start_runtime(const char *root, const Config *cfg, int have_lib) {
     char dir[PATH_MAX], lib[PATH_MAX], zip[PATH_MAX], dyn[PATH_MAX], deps[PATH_MAX], boot[PATH_MAX];
     if (!fmt(dir, sizeof dir, "%s/resources/%s", root, cfg->runtime) ||
         !fmt(lib, sizeof lib, "%s/%s", dir, cfg->runtime_lib) ||
@@ -318,7 +321,17 @@ static int start_runtime(const char *root, const Config *cfg) {
             return 0;
         }
     }
-    if (!dlopen(lib, RTLD_NOW | RTLD_GLOBAL)) {
+    if (have_lib) {
+        const char *(*version)(void) = (const char *(*)(void))dlsym(RTLD_DEFAULT, "Py_GetVersion");
+        int major = 0, minor = 0;
+        if (!version || sscanf(version(), "%d.%d", &major, &minor) != 2 || major != 3 || minor != cfg->minor) {
+            const char *v = version ? version() : "unknown";
+            fmt(load_error, sizeof load_error, "this process has loaded a libpython (%.*s) that is not the "
+                "version of this FMU's bundled Python (3.%d, %s) and runs no interpreter; unload it (LD_PRELOAD?) "
+                "or set QUADFMU_PYTHON to the prefix of that Python", (int)strcspn(v, " "), v, cfg->minor, lib);
+            return 0;
+        }
+    } else if (!dlopen(lib, RTLD_NOW | RTLD_GLOBAL)) {
         const char *why = dlerror();
         fmt(load_error, sizeof load_error, "cannot load the bundled libpython %s: %s; " WHAT_TO_DO, lib,
             why ? why : "unknown error");
@@ -357,6 +370,11 @@ static int ensure_python(const char *root) {
 
     if (is_initialized) {
         /* a Python host, or a libpython preloaded by the host: use it */
+        if (!is_initialized() && !env && cfg.runtime[0]) {
+            if (start_runtime(root, &cfg, 1)) return 1;
+            if (runtime_failed) fmt(runtime_error, sizeof runtime_error, "%s", load_error);
+            return 0;
+        }
         if (!is_initialized()) {
             if (env && is_dir(env)) set_home(env);
             else {
@@ -389,7 +407,7 @@ static int ensure_python(const char *root) {
             fmt(lib, sizeof lib, "%s", env);
         }
     } else if (cfg.runtime[0]) {
-        if (start_runtime(root, &cfg)) return 1;
+        if (start_runtime(root, &cfg, 0)) return 1;
         if (runtime_failed) fmt(runtime_error, sizeof runtime_error, "%s", load_error);
         return 0;
     } else if (cfg.libpython[0]) {
