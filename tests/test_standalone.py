@@ -210,3 +210,32 @@ def test_export_ssp_standalone_puts_the_standalone_fmus_in_the_archive(standalon
         built = {p.read_bytes() for p in standalone_fmus.values()}
         for n in fmus:
             assert zf.read(n) in built, n                  # the very standalone FMUs, runtime included
+
+
+def test_a_preloaded_libpython_is_started_isolated_with_the_runtime_or_named_if_another_version(
+        namespace, standalone_fmus, probe, poison, tmp_path):
+    """A host started with LD_PRELOAD of a libpython runs no interpreter yet: the loader starts
+    that one, isolated, with the FMU's runtime when it is the runtime's version; another
+    version fails with one message naming it (a second libpython in one process cannot work)."""
+    import glob
+    import sys
+    from fmpy import read_model_description
+    src = standalone_fmus["QuadPlant"]
+    md = read_model_description(str(src), validate=False)
+    d = tmp_path / "fmu"
+    with zipfile.ZipFile(src) as zf:
+        zf.extractall(d)
+    cmd = [probe, d / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so", (d / "resources").as_uri(),
+           md.guid]
+    own = next((d / "resources" / runtime.FOLDER).glob("libpython3*.so*"))
+    p = hidden_python.run(cmd, poison=poison, env_extra={"LD_PRELOAD": str(own)}, timeout=60)
+    assert p.returncode == 0 and "instantiate ok" in p.stdout.splitlines(), p.stdout + p.stderr
+    other = [f for f in glob.glob(str(Path(sys.base_prefix).parent / "3.1*" / "lib" / "libpython3.*.so.1.0"))
+             if f"libpython3.{sys.version_info[1]}." not in f]
+    if not other:
+        pytest.skip("no libpython of another CPython 3.1x version next to this one")
+    p = subprocess.run([str(c) for c in cmd], env={"PATH": "/usr/bin:/bin", "LD_PRELOAD": other[0]},
+                       capture_output=True, text=True, timeout=60)
+    logs = [l for l in p.stdout.splitlines() if l.startswith("log ")]
+    assert p.returncode == 0 and "instantiate failed" in p.stdout.splitlines(), p.stdout + p.stderr
+    assert len(logs) == 1 and "not the version of this FMU's bundled Python" in logs[0], logs
