@@ -70,8 +70,8 @@ def _standalone_build(build):
 
 
 def _build(args: argparse.Namespace) -> int:
-    built = _standalone_build(lambda: _builder().build_all(args.out, pure=args.pure,
-                                                           standalone=args.standalone))
+    extra = {"standalone": True} if args.standalone else {}
+    built = _standalone_build(lambda: _builder().build_all(args.out, pure=args.pure, **extra))
     width = max((len(n) for n in built), default=0)
     for name, path in built.items():
         print(f"{name:<{width}}  {path}")
