@@ -28,10 +28,8 @@ ORIGINAL = "        G = (b[0], b[1], self.g + b[2])\n"
 PATCHED = "        G = (b[0], b[1], 1.5 * self.g + b[2])\n"
 
 
-@pytest.fixture(scope="module")
-def two_plants(tmp_path_factory, quad_fmus):
-    """(the project's QuadPlant, the patched copy's QuadPlant, the copy's package name)."""
-    tmp = tmp_path_factory.mktemp("patched-tree")
+def _patched_build(tmp: Path, standalone: bool = False) -> tuple[Path, str]:
+    """QuadPlant built from a copy of the tree with 1.5 g: (the .fmu, its package name)."""
     src = tmp / "src" / "quadfmu"
     shutil.copytree(ROOT / "app", src, ignore=shutil.ignore_patterns("__pycache__"))
     for folder in ("paper", "plant", "controllers", "fmus"):
@@ -43,15 +41,22 @@ def two_plants(tmp_path_factory, quad_fmus):
     code = ("import sys; sys.path.insert(0, sys.argv[1]); import quadfmu\n"
             "assert quadfmu.__file__.startswith(sys.argv[1]), quadfmu.__file__\n"
             "from quadfmu.fmus import build\n"
-            "build.build_all(sys.argv[2], names=['QuadPlant'], pure=True)\n"
+            "build.build_all(sys.argv[2], names=['QuadPlant'], pure=True, standalone=sys.argv[3] == '1')\n"
             "print(build.package_name())\n")
     env = dict(os.environ, QUADFMU_PURE="1")
-    p = subprocess.run([sys.executable, "-c", code, str(tmp / "src"), str(tmp / "out")], capture_output=True,
-                       text=True, env=env, cwd=tmp, timeout=300)
+    p = subprocess.run([sys.executable, "-c", code, str(tmp / "src"), str(tmp / "out"), "1" if standalone else "0"],
+                       capture_output=True, text=True, env=env, cwd=tmp, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     package = p.stdout.split()[-1]
     assert package != build.package_name()
-    return quad_fmus["QuadPlant"], tmp / "out" / "QuadPlant.fmu", package
+    return tmp / "out" / "QuadPlant.fmu", package
+
+
+@pytest.fixture(scope="module")
+def two_plants(tmp_path_factory, quad_fmus):
+    """(the project's QuadPlant, the patched copy's QuadPlant, the copy's package name)."""
+    fmu, package = _patched_build(tmp_path_factory.mktemp("patched-tree"))
+    return quad_fmus["QuadPlant"], fmu, package
 
 
 _FLY = r"""
@@ -128,11 +133,15 @@ def _plan(fmus, path: Path, unzip: Path):
     path.write_text("\n".join(lines) + "\n")
 
 
-def _fly_c(host, fmus, tmp: Path):
+def _fly_c(host, fmus, tmp: Path, hidden: bool = False):
     tmp.mkdir(parents=True, exist_ok=True)
     _plan(fmus, tmp / "plan.txt", tmp / "unzip")
-    p = subprocess.run([str(host), str(tmp / "plan.txt"), str(tmp / "out.csv")], env={"PATH": "/usr/bin:/bin"},
-                       capture_output=True, text=True, timeout=300)
+    cmd = [str(host), str(tmp / "plan.txt"), str(tmp / "out.csv")]
+    if hidden:
+        from tests import hidden_python
+        p = hidden_python.run(cmd, timeout=300)
+    else:
+        p = subprocess.run(cmd, env={"PATH": "/usr/bin:/bin"}, capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]
     data = np.loadtxt(tmp / "out.csv", delimiter=",", skiprows=1, ndmin=2)
     return [data[1:, 1 + i] for i in range(len(fmus))]          # row 0 is t = 0
@@ -152,3 +161,24 @@ def test_two_builds_in_one_c_host_process_each_run_their_own_code(two_plants, tm
     # the C host (the FMU's own compiled or pure modules) and fmpy agree bit for bit
     (fmpy_a,), (fmpy_b,) = _fly_fmpy(a), _fly_fmpy(b)
     assert alone_a.tobytes() == fmpy_a.tobytes() and alone_b.tobytes() == fmpy_b.tobytes()
+
+
+@pytest.mark.interop
+@pytest.mark.slow
+def test_two_standalone_builds_in_one_c_host_with_no_python_each_run_their_own_code(tmp_path_factory, tmp_path):
+    """The same with both QuadPlants built --standalone and every Python of the machine hidden:
+    the second FMU's runtime joins the first one's interpreter, and each runs its own code."""
+    from quadfmu.fmus.loader import runtime
+    from tests import hidden_python
+    from tests.test_c_host import _compile
+    why = hidden_python.available() or (None if runtime.plan()[0] else runtime.plan()[1])
+    if why:
+        pytest.skip(why)
+    a = build.ensure_built(standalone=True)["QuadPlant"]
+    b, _ = _patched_build(tmp_path_factory.mktemp("patched-standalone"), standalone=True)
+    host = _compile(tmp_path_factory, "fmi_host.c", "fmi_host")
+    (alone_a,), (alone_b,) = _fly_c(host, [a], tmp_path / "a", True), _fly_c(host, [b], tmp_path / "b", True)
+    together_a, together_b = _fly_c(host, [a, b], tmp_path / "ab", True)
+    _check(alone_a, alone_b, together_a, together_b)
+    together_b2, together_a2 = _fly_c(host, [b, a], tmp_path / "ba", True)
+    _check(alone_a, alone_b, together_a2, together_b2)
