@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import copy
 import importlib
-import inspect
 import numbers
 import tempfile
 from pathlib import Path
@@ -65,14 +64,25 @@ def _builder():
     return importlib.import_module("quadfmu.fmus.build")
 
 
-def built_fmus() -> dict[str, Path]:
+def built_fmus(standalone: bool = False) -> dict[str, Path]:
     """Model name -> .fmu path of the quadfmu FMUs, built once per content (cached under
-    ``QUADFMU_CACHE`` or ``~/.cache/quadfmu/fmus``). The FMUs run in this process with this
-    process's models: the compiled ones when present."""
+    ``QUADFMU_CACHE`` or ``~/.cache/quadfmu/fmus``), with their own Python runtime if
+    ``standalone``. The FMUs run the models they carry (under their build's package name);
+    this process's own model modules, for what it runs in-process, are the compiled ones
+    when present."""
     b = _builder()
-    fmus = b.ensure_built()
+    fmus = _standalone_build(lambda: b.ensure_built(standalone=True)) if standalone else b.ensure_built()
     b.use_compiled_models()
     return fmus
+
+
+def _standalone_build(build):
+    """Run a build; a standalone runtime that cannot be built here is a usage error (one line)."""
+    from quadfmu.fmus.loader.runtime import RuntimeUnavailable
+    try:
+        return build()
+    except RuntimeUnavailable as e:
+        raise UsageError(str(e)) from None
 
 
 def slave_classes() -> dict[str, type]:
@@ -609,11 +619,13 @@ def _sweep(sc: Scenario, args: argparse.Namespace, progress: bool = True,
 def build(out, standalone: bool = False, pure: bool = False) -> dict[str, Path]:
     """Build every quadfmu FMU into the folder ``out`` (model name -> .fmu path), as
     ``quadfmu build --out`` does: with the compiled models when a C compiler is there, or
-    only the Python source with ``pure=True``. ``standalone=True`` asks the builder for FMUs
-    that carry their own Python; a builder without that option raises ``ValueError``."""
+    only the Python source with ``pure=True``. ``standalone=True`` builds FMUs that carry their
+    own Python runtime (docs/standalone.md); where that runtime cannot be made here (no
+    shared libpython, no ``strip``), an ``InputError`` says why in one line."""
     b = _builder()
     if standalone:
-        if "standalone" not in inspect.signature(b.build_all).parameters:
-            raise ValueError("standalone builds are not available in this version")
-        return b.build_all(out, pure=pure, standalone=True)
+        try:
+            return _standalone_build(lambda: b.build_all(out, pure=pure, standalone=True))
+        except UsageError as e:
+            raise _one_line(e) from None
     return b.build_all(out, pure=pure)

@@ -62,7 +62,7 @@ def _run(args: argparse.Namespace) -> int:
 
 @_bad_input_is_one_line
 def _build(args: argparse.Namespace) -> int:
-    built = api.build(args.out, pure=args.pure)
+    built = api.build(args.out, pure=args.pure, standalone=args.standalone)
     width = max((len(n) for n in built), default=0)
     for name, path in built.items():
         print(f"{name:<{width}}  {path}")
@@ -73,6 +73,9 @@ def _configure_build(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, required=True, help="folder for the .fmu files")
     p.add_argument("--pure", action="store_true",
                    help="leave the compiled models out: the FMUs carry the Python source only")
+    p.add_argument("--standalone", action="store_true",
+                   help="each FMU carries this CPython's runtime (libpython, the standard-library "
+                        "modules it needs), so a host machine needs no Python (docs/standalone.md)")
 
 
 def _resolver(args):
@@ -109,7 +112,8 @@ COMMANDS: dict[str, Command] = {
                        lambda p: masters.configure(p, "lemniscate-jacobi"),   # the engines' algorithm
                        lambda a: masters.command(a, built_fmus, scenarios_dir())),
     "export-ssp": Command("write a scenario's system as an SSP 1.0 archive", ssp.configure,
-                          lambda a: ssp.command(a, built_fmus, scenarios_dir())),
+                          lambda a: ssp.command(a, lambda: built_fmus(standalone=a.standalone),
+                                                scenarios_dir())),
     "host-env": Command("print the environment a non-Python FMI host needs for these FMUs",
                         hostenv.configure, hostenv.command),
 }
