@@ -51,7 +51,9 @@ variable and the model's internal state (integrators, latches, filters).
 from __future__ import annotations
 
 import inspect
+import json
 import math
+import os
 import traceback
 from operator import itemgetter
 from xml.etree.ElementTree import SubElement
@@ -65,6 +67,9 @@ from quadfmu.plant.validation import ParameterError
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _CAST = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+#: the start values of a configured copy of an FMU, under its resources/ (see
+#: QuadfmuSlave._packaged_start_values)
+START_FILE = "quadfmu-start.json"
 
 
 class QuadfmuSlave(Fmi2Slave):
@@ -114,6 +119,7 @@ class QuadfmuSlave(Fmi2Slave):
         self._lazy = bool(self.FEEDTHROUGH)
         self._stale = self._lazy
         self._fresh = False
+        self._start_error = self._packaged_start_values()
 
     # -- declaration -----------------------------------------------------
     def _declare(self, port, causality, variability, initial):
@@ -138,6 +144,27 @@ class QuadfmuSlave(Fmi2Slave):
 
     def _reader(self, port):
         return port.reader([self.vr[n] for n in port.names])
+
+    def _packaged_start_values(self):
+        """Apply the start values (parameters, inputs) of a configured copy of this FMU: the copy's
+        modelDescription gives them as start values and ``resources/START_FILE`` repeats
+        them as JSON ({name: value}), so that the FMU starts from its description's values
+        in every host (``quadfmu export-ssp`` writes such copies). Returns the message of a
+        bad file (reported at initialization) or None."""
+        path = os.path.join(self.resources, START_FILE) if self.resources else None
+        if path is None or not os.path.isfile(path):
+            return None
+        try:
+            with open(path, encoding="utf-8") as f:
+                values = json.load(f)
+            for name, value in values.items():
+                vr = self.vr.get(name)
+                if vr is None or vr >= self._out0:      # outputs are declared last
+                    return f"{START_FILE}: {name!r} is not a parameter or input of this FMU"
+                self._values[vr] = _CAST[self._types[vr]](value)
+        except (OSError, ValueError, TypeError, AttributeError) as exc:
+            return f"{START_FILE}: {exc}"
+        return None
 
     def _value_expr(self, port) -> str:
         """Python source that reads a port's model value from the value store ``v``."""
@@ -446,6 +473,14 @@ class QuadfmuSlave(Fmi2Slave):
         self.error = None
         self._stale = self._lazy
         self._fresh = False
+        if self._start_error is not None:
+            self.model = None
+            message = f"{self.instance_name}: {self._start_error}"
+            if report:
+                self.refuse(message)
+            else:
+                self.error = message
+            return
         try:
             self.model = self.make_model(self.parameters())
             self._call = self._bind_model()

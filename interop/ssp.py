@@ -1,35 +1,58 @@
 """SSP 1.0 export of a scenario's system, and the ``quadfmu export-ssp`` subcommand.
 
     quadfmu export-ssp SCENARIO --out X.ssp [--variant NAME] [--fmu-dir DIR]
+                       [--system-connectors] [--string-bindings] [--built-fmus]
 
-The archive holds ``SystemStructure.ssd`` and the FMUs under ``resources/``:
+The archive holds ``SystemStructure.ssd`` and the FMUs under ``resources/``, in a form
+that libcosim, Ecos, the FMU Container of fmu-manipulation-toolbox, OMSimulator and
+fmpy's SSP runner all read (docs/interop.md has the table of who reads what):
 
-* system connectors, so that a tool which exposes only what the SSD declares can drive
-  and observe the system: an input (or parameter) connector ``<fmu>.<variable>`` for
-  every variable a scenario event sets, and an output connector ``<fmu>.<variable>``
-  for every recorded output, each connected to its component;
-* one ``ssd:Component`` per FMU instance (named by its scenario key, ``source =
-  resources/<file>.fmu``), listed in the stepping order the scenario implies
-  (Gauss-Seidel: its order; Jacobi: units without direct feedthrough first, then the
-  others in feedthrough order, an order that also initializes them consistently),
-  with an ``ssd:Connector`` for each of its inputs, outputs and parameters, typed by
-  the model description;
-* its start values as an inline parameter binding (``ssd:ParameterValues`` with an
-  ``ssv:ParameterSet`` named :data:`PARAMETER_SET`; the same name in every component);
-* one ``ssd:Connection`` per scalar connection of the scenario;
+* identifier names: the model and the system are named by the scenario's name with
+  every character other than a letter, digit or ``_`` replaced by ``_`` (OMSimulator
+  refuses other names); a component is named by its scenario key, which must be an
+  identifier;
+* one ``ssd:Component`` per FMU instance (``source = resources/<file>.fmu``), listed in
+  the stepping order the scenario implies (Gauss-Seidel: its order; Jacobi: units
+  without direct feedthrough first, then the others in feedthrough order, an order that
+  also initializes them consistently), with an ``ssd:Connector`` for each of its inputs,
+  outputs and parameters typed by the model description (``ssc:Real``, ``ssc:Integer``,
+  ``ssc:Boolean``; ``ssc:String`` only with ``string_bindings``);
+* every scenario parameter in two forms: as the start value of a configured copy of the
+  FMU (its ``modelDescription.xml`` start values rewritten and the same values in
+  ``resources/quadfmu-start.json``, which the quadfmu FMUs apply when they are
+  instantiated), which every runner reads, even one that skips parameter bindings
+  (the toolbox's SSP reader) or drops String ones (OMSimulator); and, for Real, Integer
+  and Boolean parameters, as an inline parameter binding (``ssd:ParameterValues`` with
+  an ``ssv:ParameterSet`` named :data:`PARAMETER_SET`; with ``string_bindings`` the
+  String ones too, and the FMUs are then the built ones when ``configured_fmus`` is
+  off);
+* one ``ssd:Connection`` per scalar connection of the scenario (Real, Integer and
+  Boolean signals alike);
+* OMSimulator's vendor annotation on the system (``ssc:Annotation type=
+  "org.openmodelica"`` / ``oms:Annotations`` / ``oms:SimulationInformation`` /
+  ``oms:FixedStepMaster description="oms-ma" stepSize=...``), without which it does not
+  know the system is a co-simulation one;
+* only with ``system_connectors``: system connectors, an input ``<fmu>.<variable>`` for
+  every variable a scenario event sets and an output for every recorded output, each
+  connected to its component (libcosim 0.0.6 and Ecos 0.7.2 refuse an archive with
+  them);
 * ``ssd:DefaultExperiment`` with the start and stop time. SSP 1.0 has no step size
-  and no timed events; they are kept in two annotations of the default
-  experiment that other tools may ignore: ``com.opensimulationplatform``
-  (``osp:FixedStepAlgorithm baseStepSize``, read by libcosim) and
-  :data:`ANNOTATION_TYPE` (the step size, the scenario's algorithm and its events,
-  read by :func:`read_experiment`).
+  and no timed events; they are kept in annotations of the default experiment that
+  other tools may ignore: ``com.opensimulationplatform`` (``osp:FixedStepAlgorithm
+  baseStepSize``, read by libcosim) and :data:`ANNOTATION_TYPE` (the step size, the
+  scenario's algorithm and its ``[[events]]``, read by :func:`read_experiment`; no other
+  runner applies those events: a flight that needs a sequence carries it in a
+  sequencer FMU).
 
 The SSD is valid against the SSP 1.0 schemas (fmpy ships them).
 """
 from __future__ import annotations
 
 import argparse
+import io
+import json
 import math
+import re
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,7 +60,7 @@ from typing import Any
 from xml.etree import ElementTree as ET
 
 __all__ = ["export_ssp", "read_experiment", "SspExperiment", "configure", "command", "PARAMETER_SET",
-           "ANNOTATION_TYPE", "NS"]
+           "ANNOTATION_TYPE", "OMS_ANNOTATION_TYPE", "START_FILE", "NS", "identifier"]
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -45,9 +68,16 @@ NS = {
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
     "qf": "urn:quadfmu:ssp:scenario:1",
+    # OMSimulator reads its annotations by their literal prefix (pugixml): keep "oms"
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
 }
 PARAMETER_SET = "initialValues"
 ANNOTATION_TYPE = "org.quadfmu.scenario"
+OMS_ANNOTATION_TYPE = "org.openmodelica"
+#: the start values of a configured FMU copy, under its resources/; the same name as
+#: quadfmu.fmus.slave.START_FILE, which the FMUs read (tests/test_ssp.py checks it)
+START_FILE = "quadfmu-start.json"
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _KINDS = {"input": "input", "output": "output", "parameter": "parameter",
           "calculatedParameter": "calculatedParameter"}
 
@@ -57,6 +87,17 @@ for _prefix, _uri in NS.items():
 
 def _q(prefix: str, tag: str) -> str:
     return f"{{{NS[prefix]}}}{tag}"
+
+
+def identifier(name: str) -> str:
+    """``name`` as an identifier: every character other than a letter, digit or ``_``
+    becomes ``_`` (and a leading digit gets a ``_`` before it)."""
+    out = re.sub(r"[^A-Za-z0-9_]", "_", name)
+    return out if _IDENT.match(out) else "_" + out
+
+
+def is_identifier(name: str) -> bool:
+    return bool(_IDENT.match(name))
 
 
 def _xs_double(x: float) -> str:
@@ -78,23 +119,77 @@ def _xs_value(type_: str, value: Any) -> str:
     return str(value)
 
 
-def _unique_file_names(paths: dict[str, Path]) -> dict[str, str]:
-    """FMU instance -> file name under resources/ (one file per distinct FMU)."""
+def _unique_file_names(paths: dict[str, Path], configured: set[str] = frozenset()) -> dict[str, str]:
+    """FMU instance -> file name under resources/: one file per distinct FMU, and one per
+    instance in ``configured`` (its own copy, ``<model>_<instance>.fmu``)."""
     by_path: dict[Path, str] = {}
     used: set[str] = set()
     out: dict[str, str] = {}
+
+    def fresh(stem: str) -> str:
+        n, cand = 1, f"{stem}.fmu"
+        while cand in used:
+            n += 1
+            cand = f"{stem}_{n}.fmu"
+        used.add(cand)
+        return cand
+
     for name, p in paths.items():
         rp = Path(p).resolve()
+        if name in configured:
+            out[name] = fresh(f"{rp.stem}_{name}")
+            continue
         if rp not in by_path:
-            stem, n = rp.stem, 1
-            cand = f"{stem}.fmu"
-            while cand in used:
-                n += 1
-                cand = f"{stem}_{n}.fmu"
-            used.add(cand)
-            by_path[rp] = cand
+            by_path[rp] = fresh(rp.stem)
         out[name] = by_path[rp]
     return out
+
+
+def _start_text(type_: str, value: Any) -> str:
+    """A start value as a model description writes it."""
+    if type_ == "Real":
+        return repr(float(value))
+    if type_ == "Boolean":
+        return "true" if value else "false"
+    if type_ in ("Integer", "Enumeration"):
+        return str(int(value))
+    return str(value)
+
+
+def configured_fmu(fmu: bytes | Path, values: list[tuple[Any, Any]]) -> bytes:
+    """A copy of an FMU (bytes or path) whose parameters ``values`` ((variable, value))
+    start from those values: rewritten as the start values of its modelDescription.xml,
+    and written as JSON to ``resources/START_FILE``, which the quadfmu FMUs apply when
+    they are instantiated. Every other file is copied unchanged."""
+    data = fmu if isinstance(fmu, bytes) else Path(fmu).read_bytes()
+    starts = {var.name: (var.type, value) for var, value in values}
+    out = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(data)) as zin, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            if item.filename == f"resources/{START_FILE}":
+                continue
+            body = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                md = ET.fromstring(body)
+                found = set()
+                for sv in md.iter("ScalarVariable"):
+                    name = sv.get("name")
+                    if name in starts:
+                        type_, value = starts[name]
+                        typed = sv.find(type_)
+                        if typed is None:
+                            raise ValueError(f"{name}: not a {type_} variable of the FMU")
+                        typed.set("start", _start_text(type_, value))
+                        found.add(name)
+                missing = sorted(set(starts) - found)
+                if missing:
+                    raise ValueError(f"the FMU has no variables {missing}")
+                body = ET.tostring(md, encoding="UTF-8", xml_declaration=True)
+            zout.writestr(item, body)
+        payload = {name: (float(v) if t == "Real" else int(v) if t == "Integer" else
+                          bool(v) if t == "Boolean" else str(v)) for name, (t, v) in starts.items()}
+        zout.writestr(f"resources/{START_FILE}", json.dumps(payload, indent=1, sort_keys=True))
+    return out.getvalue()
 
 
 def system_connectors(system) -> tuple[list[tuple[str, str, Any]], list[tuple[str, Any]]]:
@@ -123,16 +218,23 @@ def component_order(system, plan) -> list[str]:
 
 
 def build_ssd(system, refs: dict[str, tuple[Any, Any]], files: dict[str, str],
-              order: list[str] | None = None, with_system_connectors: bool = True,
-              algorithm: str | None = None) -> ET.Element:
-    """The SystemStructureDescription element of a resolved system."""
+              order: list[str] | None = None, with_system_connectors: bool = False,
+              algorithm: str | None = None, string_bindings: bool = False) -> ET.Element:
+    """The SystemStructureDescription element of a resolved system (see the module
+    docstring); String connectors and bindings only with ``string_bindings``."""
     sc = system.scenario
+    for name in system.fmus:
+        if not is_identifier(name):
+            raise ValueError(f"{sc.file}: fmus.{name}: an SSP component needs an identifier name "
+                             f"(letters, digits, _), as OMSimulator requires")
+    kept = ("Real", "Integer", "Boolean", "String") if string_bindings else ("Real", "Integer", "Boolean")
     root = ET.Element(_q("ssd", "SystemStructureDescription"),
-                      {"version": "1.0", "name": sc.name})
-    sys_el = ET.SubElement(root, _q("ssd", "System"), {"name": sc.name})
+                      {"version": "1.0", "name": identifier(sc.name)})
+    sys_el = ET.SubElement(root, _q("ssd", "System"), {"name": identifier(sc.name)})
     if sc.description:
         sys_el.set("description", sc.description)
     sys_inputs, sys_outputs = system_connectors(system) if with_system_connectors else ([], [])
+    sys_inputs = [x for x in sys_inputs if x[2].type in kept]
     if sys_inputs or sys_outputs:
         conns = ET.SubElement(sys_el, _q("ssd", "Connectors"))
         for fmu, kind, var in sys_inputs:
@@ -154,13 +256,13 @@ def build_ssd(system, refs: dict[str, tuple[Any, Any]], files: dict[str, str],
         conns = ET.SubElement(comp, _q("ssd", "Connectors"))
         for v in sorted(info.variables.values(), key=lambda v: v.index):
             kind = _KINDS.get(v.causality)
-            if kind is None or v.type not in ("Real", "Integer", "Boolean", "String"):
+            if kind is None or v.type not in kept:
                 continue
             c = ET.SubElement(conns, _q("ssd", "Connector"), {"name": v.name, "kind": kind})
             if v.description:
                 c.set("description", v.description)
             ET.SubElement(c, _q("ssc", v.type))
-        params = system.parameters.get(name) or []
+        params = [(var, value) for var, value in system.parameters.get(name) or [] if var.type in kept]
         if params:
             bindings = ET.SubElement(comp, _q("ssd", "ParameterBindings"))
             binding = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
@@ -183,6 +285,12 @@ def build_ssd(system, refs: dict[str, tuple[Any, Any]], files: dict[str, str],
         for fmu, var in sys_outputs:        # to a system connector: no endElement
             ET.SubElement(connections, _q("ssd", "Connection"), {
                 "startElement": fmu, "startConnector": var.name, "endConnector": f"{fmu}.{var.name}"})
+    # OMSimulator: a co-simulation ("weakly coupled") system with its fixed-step master
+    sys_notes = ET.SubElement(sys_el, _q("ssd", "Annotations"))
+    oms = ET.SubElement(sys_notes, _q("ssc", "Annotation"), {"type": OMS_ANNOTATION_TYPE})
+    info_el = ET.SubElement(ET.SubElement(oms, _q("oms", "Annotations")), _q("oms", "SimulationInformation"))
+    ET.SubElement(info_el, _q("oms", "FixedStepMaster"), {"description": "oms-ma",
+                                                          "stepSize": _xs_double(sc.step_size)})
     exp = ET.SubElement(root, _q("ssd", "DefaultExperiment"),
                         {"startTime": _xs_double(sc.start_time),
                          "stopTime": _xs_double(sc.start_time + sc.n_steps * sc.step_size)})
@@ -203,21 +311,40 @@ def build_ssd(system, refs: dict[str, tuple[Any, Any]], files: dict[str, str],
 
 
 def export_ssp(scenario, out, resolver=None, variant: str | None = None,
-               system_connectors: bool = True, algorithm: str | None = None) -> Path:
+               system_connectors: bool = False, algorithm: str | None = None,
+               string_bindings: bool = False, configured_fmus: bool = True,
+               n_steps: int | None = None) -> Path:
     """Write the scenario's system (with a variant's changes, if named) as an SSP 1.0 archive.
 
-    ``system_connectors=False`` leaves out the system's own connectors and their
-    connections, for runners that cannot read them (libcosim 0.0.6 and Ecos 0.7.2 refuse
-    a connection without a start or end element). ``algorithm`` overrides the scenario's
-    (it decides the order of the components and is written in the annotation)."""
+    ``system_connectors=True`` adds the system's own connectors and their connections
+    (libcosim 0.0.6 and Ecos 0.7.2 refuse a connection without a start or end element).
+    ``algorithm`` overrides the scenario's (it decides the order of the components and is
+    written in the annotation). ``string_bindings`` writes String connectors and
+    parameter bindings too (OMSimulator drops them). ``configured_fmus=False`` packs the
+    built FMUs as they are, the scenario's parameters only in the bindings (then a runner
+    that skips bindings, or String ones, runs the FMUs' defaults). ``n_steps`` shortens
+    the default experiment to that many steps."""
+    import dataclasses
+
     from quadfmu.orchestrator import Scenario, load_scenario, prepare_system
 
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if n_steps is not None:
+        if not 0 < int(n_steps) <= sc.n_steps:
+            raise ValueError(f"n_steps must be in 1 .. {sc.n_steps}, got {n_steps}")
+        sc = dataclasses.replace(sc, stop_time=sc.start_time + int(n_steps) * sc.step_size)
     refs, system, plan = prepare_system(sc, resolver, variant=variant, algorithm=algorithm)
     paths = {name: Path(refs[name][0]) for name in system.fmus}
-    files = _unique_file_names(paths)
+    configured = {name for name in system.fmus if system.parameters.get(name)} if configured_fmus else set()
+    if not configured_fmus and not string_bindings:
+        dropped = [f"{name}.{v.name}" for name in system.fmus for v, _ in system.parameters.get(name) or []
+                   if v.type == "String"]
+        if dropped:
+            raise ValueError(f"{sc.file}: the String parameters {', '.join(dropped)} would be lost: "
+                             f"keep the configured FMUs or write String bindings")
+    files = _unique_file_names(paths, configured)
     root = build_ssd(system, refs, files, component_order(system, plan), system_connectors,
-                     plan.algorithm)
+                     plan.algorithm, string_bindings)
     ET.indent(root, space="  ")
     xml = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
     out = Path(out)
@@ -230,7 +357,10 @@ def export_ssp(scenario, out, resolver=None, variant: str | None = None,
             if fname in written:
                 continue
             written.add(fname)
-            zf.write(paths[name], f"resources/{fname}")
+            if name in configured:
+                zf.writestr(f"resources/{fname}", configured_fmu(paths[name], system.parameters[name]))
+            else:
+                zf.write(paths[name], f"resources/{fname}")
     tmp.replace(out)
     return out
 
@@ -366,9 +496,16 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--variant", default=None, help="export this variant's system")
     p.add_argument("--fmu-dir", type=Path, default=None,
                    help="take FMUs by model name from DIR/<name>.fmu instead of building them")
-    p.add_argument("--no-system-connectors", action="store_true",
-                   help="leave out the system's inputs and outputs (for libcosim and Ecos, which "
-                        "refuse connections to the system's own connectors)")
+    p.add_argument("--system-connectors", action="store_true",
+                   help="add the system's inputs (the event variables) and outputs (the recorded "
+                        "signals); libcosim and Ecos refuse an archive with them")
+    p.add_argument("--no-system-connectors", action="store_true", help=argparse.SUPPRESS)   # the default
+    p.add_argument("--string-bindings", action="store_true",
+                   help="also write String connectors and parameter bindings (OMSimulator drops them)")
+    p.add_argument("--built-fmus", action="store_true",
+                   help="pack the built FMUs unchanged, the parameters only as bindings (a runner "
+                        "that skips bindings then runs the FMUs' defaults); needs --string-bindings "
+                        "when the scenario sets a String parameter")
 
 
 def command(args: argparse.Namespace, fmus, scenarios=None) -> int:
@@ -379,16 +516,23 @@ def command(args: argparse.Namespace, fmus, scenarios=None) -> int:
     sc = load_scenario(resolve_scenario_path(args.scenario, scenarios))
     if args.variant is not None and args.variant not in sc.variants:
         raise UsageError(f"{sc.file}: unknown variant {args.variant!r}")
+    if args.system_connectors and args.no_system_connectors:
+        raise UsageError("--system-connectors and --no-system-connectors contradict each other")
     resolver = model_resolver(args, fmus, dict)
     if args.out.suffix.lower() != ".ssp":
         raise UsageError(f"{args.out}: the archive name must end in .ssp")
-    out = export_ssp(sc, args.out, resolver, args.variant, not args.no_system_connectors)
+    try:
+        out = export_ssp(sc, args.out, resolver, args.variant, args.system_connectors,
+                         string_bindings=args.string_bindings, configured_fmus=not args.built_fmus)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
     exp = read_experiment(out)
     n_in = sum(1 for k, _ in exp.system_connectors.values() if k != "output")
     print(f"{out}: {len(exp.components)} components, {len(exp.connections)} connections, "
           f"{n_in} system inputs, {len(exp.system_connectors) - n_in} system outputs, "
-          f"{sum(len(c.parameters) for c in exp.components.values())} parameter values, "
-          f"{len(exp.events)} events (annotation {ANNOTATION_TYPE}), "
+          f"{sum(len(c.parameters) for c in exp.components.values())} parameter bindings, "
           f"t = {exp.start_time:g} .. {exp.stop_time:g} s, step {exp.step_size:g} s")
+    if exp.events:
+        print(f"# {sc.file}: {len(exp.events)} [[events]] kept only in the {ANNOTATION_TYPE} "
+              f"annotation: no other runner applies them (a sequencer FMU carries a flight's sequence)")
     return 0
-

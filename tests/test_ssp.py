@@ -1,5 +1,6 @@
-"""SSP 1.0 export: the archive is schema-valid, describes the scenario's system, and
-libcosim and Ecos run it directly with the results of our orchestrator (Jacobi)."""
+"""SSP 1.0 export: the archive is schema-valid, describes the scenario's system in a form
+each runner reads (libcosim, Ecos, the FMU Container, OMSimulator, fmpy), and libcosim and
+Ecos run it directly with the results of our orchestrator (Jacobi)."""
 from __future__ import annotations
 
 import hashlib
@@ -31,13 +32,14 @@ def _export(tmp_path_factory, *options):
 
 @pytest.fixture(scope="module")
 def archive(quad_fmus, tmp_path_factory):
+    """The default archive: no system connectors (libcosim and Ecos refuse connections to
+    them), the parameters in configured FMU copies and, but for Strings, in bindings."""
     return _export(tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
-def bare_archive(quad_fmus, tmp_path_factory):
-    """Without system connectors: libcosim and Ecos refuse connections to them."""
-    return _export(tmp_path_factory, "--no-system-connectors")
+def connected_archive(quad_fmus, tmp_path_factory):
+    return _export(tmp_path_factory, "--system-connectors", "--string-bindings")
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +48,9 @@ def system(quad_fmus):
     return system
 
 
-def test_ssd_is_valid_ssp_1_0(archive):
+@pytest.mark.parametrize("which", ["archive", "connected_archive"])
+def test_ssd_is_valid_ssp_1_0(which, request):
+    archive = request.getfixturevalue(which)
     assert ssp.validate_ssd(archive) == []
     from fmpy.ssp.ssd import read_ssd     # an independent reader, validating against the schema
     doc = read_ssd(str(archive), validate=True)
@@ -64,8 +68,21 @@ def test_schema_check_can_fail(archive, tmp_path):
     assert ssp.validate_ssd(bad)
 
 
+def _md_variables(fmu: bytes) -> dict:
+    """name -> (causality, type, start text) from an FMU's modelDescription.xml (read here
+    with the standard library, independently of the exporter)."""
+    import io
+    from xml.etree import ElementTree as ET
+    with zipfile.ZipFile(io.BytesIO(fmu)) as z:
+        md = ET.fromstring(z.read("modelDescription.xml"))
+    out = {}
+    for sv in md.iter("ScalarVariable"):
+        typed = next(iter(sv))
+        out[sv.get("name")] = (sv.get("causality", "local"), typed.tag, typed.get("start"))
+    return out
+
+
 def test_archive_holds_the_system(archive, system, quad_fmus):
-    from fmpy import read_model_description
     from fmpy.ssp.ssd import read_ssd
 
     doc = read_ssd(str(archive), validate=False)
@@ -75,15 +92,23 @@ def test_archive_holds_the_system(archive, system, quad_fmus):
     with zipfile.ZipFile(archive) as zf:
         names = set(zf.namelist())
         for name, comp in comps.items():
-            # the FMU under resources/ is the very file the scenario resolves to
             assert comp.source in names, comp.source
             assert comp.source.startswith("resources/")
             built = Path(quad_fmus[system.fmus[name].fmu]).read_bytes()
-            assert hashlib.sha256(zf.read(comp.source)).digest() == hashlib.sha256(built).digest()
-            # connectors: every input, output and parameter, with its type
-            md = read_model_description(str(quad_fmus[system.fmus[name].fmu]), validate=False)
-            want = {v.name: (v.causality, v.type) for v in md.modelVariables
-                    if v.causality in ("input", "output", "parameter")}
+            packed = zf.read(comp.source)
+            # the packed FMU is the built one, file for file, but for its start values
+            with zipfile.ZipFile(Path(quad_fmus[system.fmus[name].fmu])) as zb, \
+                    zipfile.ZipFile(__import__("io").BytesIO(packed)) as zp:
+                extra = set(zp.namelist()) - set(zb.namelist())
+                assert extra <= {f"resources/{ssp.START_FILE}"}
+                for item in zb.namelist():
+                    if item != "modelDescription.xml":
+                        assert zp.read(item) == zb.read(item), item
+            want_md, got_md = _md_variables(built), _md_variables(packed)
+            assert set(want_md) == set(got_md)
+            # connectors: every input, output and parameter with its type, but String ones
+            want = {v: (c, t) for v, (c, t, _) in want_md.items()
+                    if c in ("input", "output", "parameter") and t != "String"}
             assert {c.name: c.kind for c in comp.connectors} == {k: v[0] for k, v in want.items()}
             assert typed[name].connectors == want
     # connections between components: the scenario's, one per scalar link
@@ -95,11 +120,13 @@ def test_archive_holds_the_system(archive, system, quad_fmus):
     assert [c.name for c in doc.system.elements] == ["reference", "plant", "position", "attitude"]
 
 
-def test_archive_declares_system_inputs_and_outputs(archive, system):
-    """A tool that exposes only what the SSD declares can drive every event input and observe
-    every recorded output: each is a system connector connected to its component."""
+def test_archive_declares_system_inputs_and_outputs(connected_archive, system):
+    """With --system-connectors, a tool that exposes only what the SSD declares can drive
+    every event input and observe every recorded output: each is a system connector
+    connected to its component."""
     from fmpy.ssp.ssd import read_ssd
 
+    archive = connected_archive
     exp = ssp.read_experiment(archive)
     event_vars = {(f, v.name): v for _, _, sets in system.events for f, v, _ in sets}
     recorded = {(f, v.name): v for f in system.fmus for v in system.record_vars[f] if v.causality == "output"}
@@ -113,21 +140,137 @@ def test_archive_declares_system_inputs_and_outputs(archive, system):
     assert {c.name: c.kind for c in doc.system.connectors} == {k: v[0] for k, v in want.items()}
 
 
-def test_archive_parameter_bindings_and_default_experiment(archive, system):
+def test_every_parameter_is_in_a_form_each_runner_reads(archive, connected_archive, system):
+    """The scenario's parameters are the start values of the packed FMU copies (read by
+    every runner, the toolbox's SSP reader and OMSimulator included) and, but for Strings
+    (which OMSimulator drops: "Unknown ParameterBinding-type"), inline bindings (libcosim,
+    Ecos, OMSimulator, fmpy)."""
+    import json
+
     exp = ssp.read_experiment(archive)
     sc = system.scenario
+    with zipfile.ZipFile(archive) as zf:
+        for name in system.fmus:
+            want = {v.name: (v.type, value) for v, value in system.parameters[name]}
+            got = {p: (t, ssp._parse_value(t, v)) for p, (t, v) in exp.components[name].parameters.items()}
+            assert got == {k: v for k, v in want.items() if v[0] != "String"}
+            packed = zf.read(exp.components[name].source)
+            md = _md_variables(packed)
+            for var, (type_, value) in want.items():
+                assert md[var][1] == type_
+                assert ssp._parse_value(type_, md[var][2]) == value, (name, var)
+            with zipfile.ZipFile(__import__("io").BytesIO(packed)) as z:
+                assert json.loads(z.read(f"resources/{ssp.START_FILE}")) == {k: v for k, (_, v) in want.items()}
+    assert any(v.type == "String" for n in system.fmus for v, _ in system.parameters[n])
+    # with --string-bindings the Strings are bound too
+    exp2 = ssp.read_experiment(connected_archive)
     for name in system.fmus:
-        got = {p: ssp._parse_value(t, v) for p, (t, v) in exp.components[name].parameters.items()}
-        want = {v.name: value for v, value in system.parameters[name]}
-        assert got == want
-        types = {p: t for p, (t, _) in exp.components[name].parameters.items()}
-        assert types == {v.name: v.type for v, _ in system.parameters[name]}
+        got = {p: ssp._parse_value(t, v) for p, (t, v) in exp2.components[name].parameters.items()}
+        assert got == {v.name: value for v, value in system.parameters[name]}
     assert exp.start_time == sc.start_time
     assert exp.stop_time == pytest.approx(sc.stop_time, abs=1e-12)
     assert exp.step_size == sc.step_size
     assert exp.n_steps == sc.n_steps
     want_events = [(t, [(f, v.name, v.type, value) for f, v, value in sets]) for _, t, sets in system.events]
     assert exp.events == want_events
+
+
+def test_archive_meets_omsimulators_needs(archive):
+    """What OMSimulator 2.1.2 needs (measured; it cannot run here): identifier names for the
+    model, the system and the components ("not a valid ident", then abort); its vendor
+    annotation on the system, a fixed-step master with the step size ("internal error",
+    abort without it); no String connector or binding (dropped); typed connectors."""
+    from xml.etree import ElementTree as ET
+
+    with zipfile.ZipFile(archive) as zf:
+        text = zf.read("SystemStructure.ssd").decode()
+    root = ET.fromstring(text)
+    ns = ssp.NS
+    ident = __import__("re").compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+    system_el = root.find("ssd:System", ns)
+    names = [root.get("name"), system_el.get("name")] + \
+        [c.get("name") for c in system_el.findall("ssd:Elements/ssd:Component", ns)]
+    assert all(ident.match(n) for n in names), names
+    assert root.get("name") == "lemniscate_jacobi"           # the scenario is lemniscate-jacobi
+    # OMSimulator matches elements by their literal prefixes (pugixml, not namespace-aware)
+    assert 'xmlns:oms="https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"' in text
+    notes = [a for a in system_el.findall("ssd:Annotations/ssc:Annotation", ns)
+             if a.get("type") == "org.openmodelica"]
+    assert len(notes) == 1
+    master = notes[0].find("oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster", ns)
+    assert master is not None and master.get("description") == "oms-ma"
+    assert float(master.get("stepSize")) == load_scenario(LEMNISCATE).step_size
+    assert "<oms:FixedStepMaster" in text
+    # no String connector, no String binding; every connector typed
+    for con in root.iter(f"{{{ns['ssd']}}}Connector"):
+        types = [ch.tag.split("}")[1] for ch in con if ch.tag.startswith(f"{{{ns['ssc']}}}")]
+        assert len(types) == 1 and types[0] in ("Real", "Integer", "Boolean"), (con.get("name"), types)
+    assert not list(root.iter(f"{{{ns['ssv']}}}String"))
+    # the Integer and Boolean signals of the system keep their types
+    typed = {t for c in ssp.read_experiment(archive).components.values() for _, t in c.connectors.values()}
+    assert {"Real", "Integer", "Boolean"} <= typed
+
+
+def test_configured_fmu_starts_from_its_start_values(quad_fmus, tmp_path):
+    """A packed FMU copy starts from the scenario's values, Strings included, in a host that
+    sets nothing (fmpy here): the circle's reference FMU is no longer a lemniscate."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    from quadfmu.fmus import slave
+
+    assert slave.START_FILE == ssp.START_FILE
+    out = ssp.export_ssp(ROOT / "scenarios" / "circle.toml", tmp_path / "circle.ssp", quad_fmus)
+    exp = ssp.read_experiment(out)
+    src = exp.components["reference"].source
+    with zipfile.ZipFile(out) as zf:
+        (tmp_path / "ref.fmu").write_bytes(zf.read(src))
+    md = read_model_description(str(tmp_path / "ref.fmu"))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(tmp_path / "ref.fmu"), str(tmp_path / "x")),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="reference")
+    fmu.instantiate()
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        assert fmu.getString([vr["kind"], vr["yaw_mode"]]) == [b"circle", b"heading"]
+        assert fmu.getReal([vr["radius"], vr["p0_x"]]) == [1.5, 1.5]
+        # the circle starts at p0 = (1.5, 0, -1): the reference output is there
+        fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+        assert fmu.getReal([vr["p_d_x"], vr["p_d_z"]]) == pytest.approx([1.5, -1.0], abs=1e-9)
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()
+
+
+def test_a_bad_start_file_is_refused_at_initialization(quad_fmus, tmp_path, capfd):
+    """A start-value file naming a variable the FMU does not have: an fmi2Error message
+    naming it, and doStep refused, not a crash."""
+    import io
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    src = Path(quad_fmus["QuadReference"])
+    buf = io.BytesIO()
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(buf, "w") as zout:
+        for item in zin.infolist():
+            zout.writestr(item, zin.read(item.filename))
+        zout.writestr(f"resources/{ssp.START_FILE}", '{"no_such_parameter": 1}')
+    (tmp_path / "bad.fmu").write_bytes(buf.getvalue())
+    md = read_model_description(str(tmp_path / "bad.fmu"))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(tmp_path / "bad.fmu"), str(tmp_path / "x")),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="reference")
+    fmu.instantiate(loggingOn=True, callbacks=None)
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        with pytest.raises(Exception, match="discard|error"):
+            fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+    finally:
+        fmu.freeInstance()
+    assert "'no_such_parameter' is not a parameter or input" in capfd.readouterr().out
 
 
 @pytest.fixture(scope="module")
@@ -137,18 +280,14 @@ def jacobi(quad_fmus):
     return r
 
 
-def test_system_connectors_can_be_left_out(bare_archive):
-    exp = ssp.read_experiment(bare_archive)
+def test_no_system_connectors_by_default(archive):
+    exp = ssp.read_experiment(archive)
     assert not exp.system_connectors and not exp.system_inputs and not exp.system_outputs
-    assert ssp.validate_ssd(bare_archive) == []
 
 
 @pytest.mark.parametrize("engine", list(masters.ENGINES))
-def test_engines_run_the_archive_with_our_results(engine, archive, bare_archive, jacobi):
+def test_engines_run_the_archive_with_our_results(engine, archive, jacobi):
     engines.require(engine)
-    # the container takes the archive as written; libcosim and Ecos need it without the
-    # system's own connectors
-    archive = archive if engine == "container" else bare_archive
     spec = masters.system_from_ssp(archive, record=jacobi.names)
     run = masters.ENGINES[engine](spec, ssp=archive)
     assert run.values.shape == jacobi.exchanged.shape
