@@ -71,6 +71,14 @@ class SystemSpec:
     notes: list[str] = field(default_factory=list)
     order: list[str] = field(default_factory=list)               # components in listing order
     algorithm: str = "jacobi"                                    # the scenario's algorithm
+    connection_types: list[str] = field(default_factory=list)    # per connection; default Real
+    record_types: dict[str, str] = field(default_factory=dict)   # per recorded signal; default Real
+
+    def connection_type(self, i: int) -> str:
+        return self.connection_types[i] if i < len(self.connection_types) else "Real"
+
+    def record_type(self, signal: str) -> str:
+        return self.record_types.get(signal, "Real")
 
 
 @dataclass
@@ -81,6 +89,7 @@ class EngineRun:
     time: np.ndarray
     values: np.ndarray               # (n_steps + 1, len(names))
     notes: list[str] = field(default_factory=list)
+    unrecorded: list[str] = field(default_factory=list)   # signals the engine cannot record (NaN)
 
     def signal(self, name: str) -> np.ndarray:
         return self.values[:, self.names.index(name)]
@@ -113,29 +122,39 @@ def system_from_scenario(scenario, resolver, variant: str | None = None,
         connections=[(l.src_fmu, l.src.name, l.dst_fmu, l.dst.name) for l in system.links],
         events=events, step_size=sc.step_size, start_time=sc.start_time, n_steps=n,
         record=list(record) if record is not None else list(system.recorded),
-        order=component_order(system, plan), algorithm=plan.algorithm)
+        order=component_order(system, plan), algorithm=plan.algorithm,
+        connection_types=[l.src.type for l in system.links],
+        record_types={f"{f}.{v.name}": v.type for f in system.fmus for v in system.record_vars[f]})
 
 
-def system_from_ssp(path, record: Sequence[str], n_steps: int | None = None) -> SystemSpec:
-    """Time grid and events of an SSP archive written by export_ssp (the engines load the rest)."""
+def system_from_ssp(path, record: Sequence[str], n_steps: int | None = None,
+                    events: bool = True) -> SystemSpec:
+    """Time grid and events of an SSP archive written by export_ssp (the engines load the
+    rest). ``events=False`` leaves out the events of quadfmu's annotation, which no
+    engine reads by itself (the plain archive as the engine's user runs it); ``n_steps``
+    may then exceed the archive's steps (a run past its stop time)."""
     from .ssp import _parse_value, read_experiment
 
     exp = read_experiment(path)
     if exp.step_size is None:
         raise ValueError(f"{path}: no step size (neither the osp:FixedStepAlgorithm nor the "
                          f"quadfmu annotation)")
-    n = exp.n_steps if n_steps is None else min(int(n_steps), exp.n_steps)
-    events = []
-    for t, sets in exp.events:
+    n = exp.n_steps if n_steps is None else int(n_steps) if not events else min(int(n_steps), exp.n_steps)
+    timed = []
+    for t, sets in exp.events if events else ():
         k = _event_step(t, exp.start_time, exp.step_size, exp.n_steps)
         if k < n:
-            events += [(k, el, con, type_, value) for el, con, type_, value in sets]
+            timed += [(k, el, con, type_, value) for el, con, type_, value in sets]
+    types = [exp.components[a].connectors.get(ac, ("", "Real"))[1] for a, ac, _, _ in exp.connections]
     params = {c.name: [(p, t, _parse_value(t, v)) for p, (t, v) in c.parameters.items()]
               for c in exp.components.values()}
     return SystemSpec(name=exp.name, instances={c.name: c.source for c in exp.components.values()},
-                      parameters=params, connections=list(exp.connections), events=events,
+                      parameters=params, connections=list(exp.connections), events=timed,
                       step_size=exp.step_size, start_time=exp.start_time, n_steps=n, record=list(record),
-                      order=list(exp.components), algorithm=exp.algorithm or "jacobi")
+                      order=list(exp.components), algorithm=exp.algorithm or "jacobi",
+                      connection_types=types,
+                      record_types={sig: exp.components[f].connectors.get(v, ("", "Real"))[1]
+                                    for sig in record for f, v in [_split(sig)] if f in exp.components})
 
 
 def _split(sig: str) -> tuple[str, str]:
@@ -146,17 +165,29 @@ def _split(sig: str) -> tuple[str, str]:
 # --------------------------------------------------------------------------- libcosim
 
 
-def _libcosim_samples():
-    """cosim_observer_slave_get_real_samples, typed (libcosimpy's wrapper trims step 0)."""
+def _libcosim_samples(c_type=ctypes.c_double):
+    """cosim_observer_slave_get_real_samples (or, for ``c_int``, ..._integer_samples), typed
+    (libcosimpy's wrapper trims step 0)."""
     from libcosimpy._internal import libcosimc
     from libcosimpy.CosimObserver import CosimObserver
 
-    fn = libcosimc().cosim_observer_slave_get_real_samples
+    lib = libcosimc()
+    fn = lib.cosim_observer_slave_get_real_samples if c_type is ctypes.c_double else \
+        lib.cosim_observer_slave_get_integer_samples
     fn.restype = ctypes.c_int64
     fn.argtypes = [ctypes.POINTER(CosimObserver), ctypes.c_int, ctypes.c_uint32, ctypes.c_int64,
-                   ctypes.c_size_t, ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int64),
+                   ctypes.c_size_t, ctypes.POINTER(c_type), ctypes.POINTER(ctypes.c_int64),
                    ctypes.POINTER(ctypes.c_int64)]
     return fn
+
+
+def _libcosim_connect_integers(ex):
+    """CosimExecution.connect_integer_variables of libcosimpy 0.0.6 calls a wrapper under a
+    name it never defined (AttributeError); the wrapper it did define, of the same C
+    function (cosim_execution_connect_integer_variables), is called here."""
+    wrapped = getattr(ex, "_CosimExecution__connect_int_variables")
+    ptr = getattr(ex, "_CosimExecution__ptr")
+    return lambda a, va, b, vb: wrapped(ptr, a, va, b, vb)
 
 
 def _jacobi_only(engine: str, algorithm: str) -> None:
@@ -213,16 +244,26 @@ def run_libcosim(spec: SystemSpec, ssp: str | Path | None = None, algorithm: str
             for var, type_, value in params:
                 if not setters[type_](index[name], vr(name, var), value):
                     raise RuntimeError(f"libcosim refused the start value {name}.{var} = {value!r}")
-        for src, out, dst, inp in spec.connections:
-            if ex.connect_real_variables(index[src], vr(src, out), index[dst], vr(dst, inp)) != 0:
+        connect = {"Real": ex.connect_real_variables, "Integer": _libcosim_connect_integers(ex),
+                   "Boolean": ex.connect_boolean_variables, "String": ex.connect_string_variables}
+        for i, (src, out, dst, inp) in enumerate(spec.connections):
+            if connect[spec.connection_type(i)](index[src], vr(src, out), index[dst], vr(dst, inp)) != 0:
                 raise RuntimeError(f"libcosim refused the connection {src}.{out} -> {dst}.{inp}")
     obs = CosimObserver.create_time_series(buffer_size=spec.n_steps + 1)   # the default keeps 10000
     ex.add_observer(obs)
     man = CosimManipulator.create_override()
     ex.add_manipulator(man)
     rec = [(_split(s), s) for s in spec.record]
-    for (name, var), _ in rec:
-        obs.start_time_series(index[name], vr(name, var), CosimVariableType.REAL)
+    kinds = {}              # signal -> CosimVariableType; libcosim's time series are Real or Integer
+    for (name, var), sig in rec:
+        t = CosimVariableType(variables[name][var][1])
+        if t in (CosimVariableType.REAL, CosimVariableType.INTEGER):
+            kinds[sig] = t
+            obs.start_time_series(index[name], vr(name, var), t)
+    unrecorded = [sig for _, sig in rec if sig not in kinds]
+    if unrecorded:
+        notes.append(f"not recorded (libcosim's time-series observer has Real and Integer series "
+                     f"only): {', '.join(unrecorded)}")
     set_fns = {"Real": man.slave_real_values, "Integer": man.slave_integer_values,
                "Boolean": man.slave_boolean_values, "String": man.slave_string_values}
     by_step: dict[int, list] = {}
@@ -245,21 +286,28 @@ def run_libcosim(spec: SystemSpec, ssp: str | Path | None = None, algorithm: str
             if not set_fns[type_](index[name], [vr(name, var)], [value]):
                 raise RuntimeError(f"libcosim refused the event {name}.{var} = {value!r}")
     n = spec.n_steps + 1
-    fn = _libcosim_samples()
-    values = np.empty((n, len(rec)))
+    fns = {CosimVariableType.REAL: (_libcosim_samples(ctypes.c_double), ctypes.c_double, np.float64),
+           CosimVariableType.INTEGER: (_libcosim_samples(ctypes.c_int), ctypes.c_int, np.intc)}
+    values = np.full((n, len(rec)), np.nan)
+    time_ns = None
     for j, ((name, var), sig) in enumerate(rec):
-        buf = (ctypes.c_double * n)()
+        if sig not in kinds:
+            continue
+        fn, c_type, dtype = fns[kinds[sig]]
+        buf = (c_type * n)()
         steps = (ctypes.c_int64 * n)()
         times = (ctypes.c_int64 * n)()
         got = fn(obs.ptr(), index[name], vr(name, var), 0, n, buf, steps, times)
         if got != n or steps[0] != 0 or steps[n - 1] != n - 1:
             raise RuntimeError(f"libcosim recorded {got} samples of {sig}, expected {n}")
-        values[:, j] = np.frombuffer(buf, dtype=np.float64, count=n)
-    time_ns = np.frombuffer(times, dtype=np.int64, count=n)
+        values[:, j] = np.frombuffer(buf, dtype=dtype, count=n)
+        time_ns = np.frombuffer(times, dtype=np.int64, count=n).copy()
+    if time_ns is None:
+        time_ns = np.round(np.arange(n) * spec.step_size * 1e9).astype(np.int64)
     del ex, obs, man, keep
     return EngineRun(engine="libcosim", source="system" if ssp is None else str(ssp),
                      names=list(spec.record), time=spec.start_time + time_ns * 1e-9, values=values,
-                     notes=notes)
+                     notes=notes, unrecorded=unrecorded)
 
 
 # --------------------------------------------------------------------------- Ecos
@@ -303,8 +351,10 @@ def _run_ecos(spec: SystemSpec, ssp: str | Path | None) -> EngineRun:
         structure = EcosSimulationStructure()
         for name, path in spec.instances.items():
             structure.add_model(name, str(path))
-        for src, out, dst, inp in spec.connections:
-            structure.make_real_connection(f"{src}::{out}", f"{dst}::{inp}")
+        connect = {"Real": structure.make_real_connection, "Integer": structure.make_int_connection,
+                   "Boolean": structure.make_bool_connection, "String": structure.make_string_connection}
+        for i, (src, out, dst, inp) in enumerate(spec.connections):
+            connect[spec.connection_type(i)](f"{src}::{out}", f"{dst}::{inp}")
         params = {f"{name}::{var}": value for name, ps in spec.parameters.items() for var, _, value in ps}
         if params:
             structure.add_parameter_set(PARAMETER_SET, params)
@@ -317,11 +367,12 @@ def _run_ecos(spec: SystemSpec, ssp: str | Path | None) -> EngineRun:
         if not sim.init(spec.start_time, PARAMETER_SET if has_params else None):
             raise RuntimeError(f"Ecos failed to initialize: {EcosLib.get_last_error()}")
         ids = [f"{name}::{var}" for name, var in map(_split, spec.record)]
-        get = sim.get_real
+        getters = {"Real": sim.get_real, "Integer": sim.get_integer, "Boolean": sim.get_bool}
+        typed = [(getters[spec.record_type(sig)], i) for sig, i in zip(spec.record, ids)]
         n = spec.n_steps
         values = np.empty((n + 1, len(ids)))
         times = np.empty(n + 1)
-        values[0] = [get(i) for i in ids]
+        values[0] = [get(i) for get, i in typed]
         times[0] = sim.get_time()
         setters = {"Real": sim.set_real, "Integer": sim.set_integer, "Boolean": sim.set_bool,
                    "String": sim.set_string}
@@ -337,7 +388,7 @@ def _run_ecos(spec: SystemSpec, ssp: str | Path | None) -> EngineRun:
                                      "initialization; give it as a start value")
                 setters[type_](ident, value)
             sim.step(1)
-            values[k + 1] = [get(i) for i in ids]
+            values[k + 1] = [get(i) for get, i in typed]
             times[k + 1] = sim.get_time()
         sim.terminate()
     finally:
@@ -473,9 +524,19 @@ def _run_container(spec: SystemSpec, ssp: str | Path | None = None,
         fmu.setupExperiment(startTime=t0, stopTime=t0 + n * h)
         fmu.enterInitializationMode()
         fmu.exitInitializationMode()
-        rec = [vr[s] for s in spec.record]
-        values = np.empty((n + 1, len(rec)))
-        values[0] = fmu.getReal(rec)
+        by_type: dict[str, tuple[list[int], list[int]]] = {}      # type -> (columns, value references)
+        for j, sig in enumerate(spec.record):
+            cols, refs = by_type.setdefault(spec.record_type(sig), ([], []))
+            cols.append(j)
+            refs.append(vr[sig])
+        getters = {"Real": fmu.getReal, "Integer": fmu.getInteger, "Boolean": fmu.getBoolean}
+        values = np.empty((n + 1, len(spec.record)))
+
+        def read(row):
+            for type_, (cols, refs) in by_type.items():
+                values[row, cols] = getters[type_](refs)
+
+        read(0)
         by_step: dict[int, list] = {}
         for k, inst, var, type_, value in spec.events:
             by_step.setdefault(k, []).append((vr[f"{inst}.{var}"], type_, value))
@@ -483,7 +544,7 @@ def _run_container(spec: SystemSpec, ssp: str | Path | None = None,
             for ref, type_, value in by_step.get(k, ()):
                 setters[type_]([ref], [value])
             fmu.doStep(currentCommunicationPoint=t0 + k * h, communicationStepSize=h)   # raises on failure
-            values[k + 1] = fmu.getReal(rec)
+            read(k + 1)
         fmu.terminate()
         fmu.freeInstance()
     finally:
@@ -532,12 +593,14 @@ class Agreement:
     max_abs: float            # largest |a - b| over the compared rows
     scale: float              # max(1, largest |a|)
     at_time: float
+    compared: bool = True     # False: the engine could not record the signal
 
 
 def compare(names: Sequence[str], a: np.ndarray, b: np.ndarray, time: np.ndarray,
-            first_row: int = 0) -> list[Agreement]:
+            first_row: int = 0, skip: Sequence[str] = ()) -> list[Agreement]:
     """Per signal: the largest absolute difference of two records on the same grid, from
-    row ``first_row`` on."""
+    row ``first_row`` on; the signals in ``skip`` (not recorded by the engine) are not
+    compared (difference 0, ``compared=False``)."""
     if a.shape != b.shape:
         raise ValueError(f"records differ in shape: {a.shape} vs {b.shape}")
     a, b, time = a[first_row:], b[first_row:], time[first_row:]
@@ -546,6 +609,9 @@ def compare(names: Sequence[str], a: np.ndarray, b: np.ndarray, time: np.ndarray
     d[np.isnan(d)] = np.inf
     out = []
     for j, name in enumerate(names):
+        if name in skip:
+            out.append(Agreement(signal=name, max_abs=0.0, scale=1.0, at_time=float(time[0]), compared=False))
+            continue
         i = int(np.argmax(d[:, j]))
         out.append(Agreement(signal=name, max_abs=float(d[i, j]),
                              scale=max(1.0, float(np.nanmax(np.abs(a[:, j])))), at_time=float(time[i])))
@@ -561,6 +627,8 @@ class Column:
     agreement: list[Agreement]        # from ``first_row`` on
     first_row: int                    # 1 when the first row is not compared (see ``first_row_note``)
     first_row_note: str = ""
+    criteria: list | None = None      # the scenario's criteria on the engine's record (SSP runs)
+    notes: list[str] = field(default_factory=list)
 
     @property
     def label(self) -> str:
@@ -580,17 +648,57 @@ def _first_row_differs(engine: str, names: Sequence[str], ours: np.ndarray, thei
             f"of its inputs is initialized without their values")
 
 
-def agreement_report(scenario_path, resolver, engines=None, ssp: bool = False,
-                     algorithms: Sequence[str] = ("jacobi", "gauss-seidel")) -> dict:
-    """Run the scenario with our orchestrator under each algorithm and on each available
-    engine that has it (from the system built in code, and with ``ssp`` also from an SSP
-    archive of it); compares the raw records (RunResult.exchanged, what was read after
-    initialization and after each step). Returns {"references": {algorithm: RunResult},
-    "columns": [Column, ...], "skipped": {engine: reason}}."""
-    import tempfile
+def engine_criteria(scenario, system, run: EngineRun, variant: str | None = None) -> list:
+    """The scenario's criteria evaluated on an engine's record, with our metrics code.
 
+    ``run`` holds the values read after initialization and after each of (at least)
+    N + 1 steps, N the scenario's steps: what the engine's user records. They are
+    time-aligned as our orchestrator aligns its own record
+    (:func:`quadfmu.orchestrator.master.align_rows`): a signal an FMU computes in
+    doStep(t_k, h) from the inputs at t_k (an output with direct feedthrough) belongs to
+    t_k, one computed over the step (a state) to t_k + h; so the step past the stop time
+    gives the feedthrough outputs at t_N, as our orchestrator's final step does."""
+    from quadfmu.orchestrator.master import align_rows, sampled_at_step_start
+    from quadfmu.orchestrator.metrics import evaluate_criteria, evaluate_metrics
+
+    n = scenario.n_steps
+    if run.values.shape[0] < n + 2:
+        raise ValueError(f"{run.engine}: {run.values.shape[0]} rows recorded, {n + 2} needed")
+    values = align_rows(run.values[:n + 2], sampled_at_step_start(system))
+    metrics = evaluate_metrics(scenario, run.time[:n + 1], run.names, values)
+    return evaluate_criteria(scenario.criteria, metrics, variant)
+
+
+def _reference(sc, resolver, algorithm: str, variant: str | None):
     from quadfmu.orchestrator import run_scenario
 
+    out = run_scenario(sc, resolver=resolver, algorithm=algorithm, plots=False,
+                       variants=[variant] if variant else None)
+    ref = out.runs[variant] if variant else out
+    if ref.status != "completed":
+        raise RuntimeError(f"our {algorithm} run {ref.status}: {ref.message}")
+    return ref
+
+
+def agreement_report(scenario, resolver, engines=None, ssp: bool = False,
+                     algorithms: Sequence[str] = ("jacobi", "gauss-seidel"),
+                     variant: str | None = None) -> dict:
+    """Run the scenario (a path or a Scenario; one variant: ``variant``, by default the
+    first one) with our orchestrator under each algorithm and on each available engine
+    that has it, from the system built in code (the scenario's events applied between
+    steps); with ``ssp`` also from the archive ``quadfmu export-ssp`` writes by default,
+    loaded by the engine itself with nothing applied from here, and the scenario's
+    criteria evaluated on what the engine recorded (:func:`engine_criteria`). Compares
+    the raw records (RunResult.exchanged, what was read after initialization and after
+    each step). Returns {"references": {algorithm: RunResult}, "columns": [Column,
+    ...], "skipped": {engine: reason}, "variant": variant}."""
+    import tempfile
+
+    from quadfmu.orchestrator import Scenario, load_scenario, prepare_system
+
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if variant is None and sc.variants:
+        variant = next(iter(sc.variants))
     refs: dict[str, Any] = {}
     columns: list[Column] = []
     skipped: dict[str, str] = {}
@@ -604,34 +712,38 @@ def agreement_report(scenario_path, resolver, engines=None, ssp: bool = False,
             runnable = [e for e in wanted if e not in skipped and algorithm in ENGINE_ALGORITHMS[e]]
             if not runnable:
                 continue
-            ref = run_scenario(scenario_path, resolver=resolver, algorithm=algorithm, plots=False)
-            if ref.status != "completed":
-                raise RuntimeError(f"our {algorithm} run {ref.status}: {ref.message}")
+            ref = _reference(sc, resolver, algorithm, variant)
             refs[algorithm] = ref
-            spec = system_from_scenario(scenario_path, resolver, record=ref.names, algorithm=algorithm)
-            archives = {}
+            spec = system_from_scenario(sc, resolver, variant, record=ref.names, algorithm=algorithm)
+            archive = None
             if ssp:
                 from .ssp import export_ssp
-                # libcosim and Ecos refuse connections to the system's own connectors
-                for with_connectors in (True, False):
-                    a = Path(tmp) / f"{algorithm}-{int(with_connectors)}.ssp"
-                    export_ssp(scenario_path, a, resolver=resolver, system_connectors=with_connectors,
-                               algorithm=algorithm)
-                    archives[with_connectors] = a
+                archive = Path(tmp) / f"{algorithm}.ssp"
+                export_ssp(sc, archive, resolver=resolver, variant=variant, algorithm=algorithm)
+                _, system, _ = prepare_system(sc, resolver, variant=variant, algorithm=algorithm)
+            n = ref.steps
             for engine in runnable:
                 sources = [("system", spec, None)]
                 if ssp:
-                    a = archives[engine == "container"]
-                    sources.append(("SSP", system_from_ssp(a, ref.names), a))
-                for source, sp, archive in sources:
-                    run = ENGINES[engine](sp, ssp=archive, algorithm=algorithm)
-                    note = _first_row_differs(engine, ref.names, ref.exchanged[0], run.values[0]) \
+                    # the plain archive: no events from here, one step past the stop time
+                    sources.append(("SSP", system_from_ssp(archive, ref.names, n_steps=n + 1, events=False),
+                                    archive))
+                for source, sp, a in sources:
+                    run = ENGINES[engine](sp, ssp=a, algorithm=algorithm)
+                    rows = run.values[:n + 1]
+                    note = _first_row_differs(engine, ref.names, ref.exchanged[0], rows[0]) \
                         if engine == "container" and algorithm == "gauss-seidel" else ""
                     first = 1 if note else 0
-                    columns.append(Column(engine, algorithm, source,
-                                          compare(ref.names, ref.exchanged, run.values, ref.time, first),
-                                          first, note))
-    return {"references": refs, "columns": columns, "skipped": skipped}
+                    col = Column(engine, algorithm, source,
+                                 compare(ref.names, ref.exchanged, rows, ref.time, first, run.unrecorded),
+                                 first, note, notes=list(run.notes[1:]) if run.unrecorded else [])
+                    if source == "SSP":
+                        col.criteria = engine_criteria(sc, system, run, variant)
+                        if sc.events:
+                            col.notes.append(f"the scenario's {len(sc.events)} [[events]] are not in the "
+                                             f"archive's standard content and were not applied")
+                    columns.append(col)
+    return {"references": refs, "columns": columns, "skipped": skipped, "variant": variant}
 
 
 def configure(p, default_scenario: str | None = None) -> None:
@@ -641,16 +753,25 @@ def configure(p, default_scenario: str | None = None) -> None:
     else:
         p.add_argument("scenario", nargs="?", default=default_scenario,
                        help=f"scenario file or name (default: {default_scenario})")
-    p.add_argument("--ssp", action="store_true", help="also run each engine from an SSP archive")
+    p.add_argument("--ssp", action="store_true",
+                   help="also run each engine from the archive export-ssp writes, loaded by the "
+                        "engine with nothing applied, and evaluate the scenario's criteria there")
     p.add_argument("--engines", default=",".join(ENGINES),
                    help="comma-separated engines (default: %(default)s)")
     p.add_argument("--algorithms", default="jacobi,gauss-seidel",
                    help="comma-separated algorithms to compare (default: %(default)s)")
-    p.add_argument("--markdown", action="store_true", help="print a Markdown table")
+    p.add_argument("--variant", default=None,
+                   help="the variant to run, for a scenario that has variants (default: its first)")
+    p.add_argument("--markdown", action="store_true", help="print Markdown tables")
+
+
+def _fmt_value(x: float) -> str:
+    return f"{x:.4g}" if math.isfinite(x) else str(x)
 
 
 def command(args, fmus, scenarios=None) -> int:
     """``masters``: ``fmus()`` gives the model name -> .fmu path of the application."""
+    from quadfmu.orchestrator import load_scenario
     from quadfmu.orchestrator.command import UsageError, resolve_scenario_path
 
     engines = [e.strip() for e in args.engines.split(",") if e.strip()]
@@ -662,7 +783,12 @@ def command(args, fmus, scenarios=None) -> int:
         if a not in ("jacobi", "gauss-seidel"):
             raise UsageError(f"--algorithms: unknown algorithm {a!r} (jacobi or gauss-seidel)")
     path = resolve_scenario_path(args.scenario, scenarios)
-    rep = agreement_report(path, fmus(), engines=engines, ssp=args.ssp, algorithms=algorithms)
+    sc = load_scenario(path)
+    if args.variant is not None and args.variant not in sc.variants:
+        raise UsageError(f"{path}: unknown variant {args.variant!r}"
+                         + (f" (one of {', '.join(sc.variants)})" if sc.variants else " (it has none)"))
+    rep = agreement_report(sc, fmus(), engines=engines, ssp=args.ssp, algorithms=algorithms,
+                           variant=args.variant)
     cols = rep["columns"]
     for engine, why in rep["skipped"].items():
         print(f"# {engine}: not available ({why})")
@@ -670,7 +796,8 @@ def command(args, fmus, scenarios=None) -> int:
         print("# no engine could run this scenario")
         return 1
     ref = next(iter(rep["references"].values()))
-    print(f"# {path.name}: {ref.steps} steps of {ref.step_size} s, {len(ref.names)} signals; "
+    variant = f", variant {rep['variant']}" if rep["variant"] else ""
+    print(f"# {path.name}{variant}: {ref.steps} steps of {ref.step_size} s, {len(ref.names)} signals; "
           "largest |engine - our run of the same algorithm| per signal")
     labels = [c.label for c in cols]
     if args.markdown:
@@ -678,7 +805,7 @@ def command(args, fmus, scenarios=None) -> int:
         print("|---|---:|" + "---:|" * len(labels))
     for j, sig in enumerate(ref.names):
         scale = cols[0].agreement[j].scale
-        vals = [f"{c.agreement[j].max_abs:.1e}" for c in cols]
+        vals = [f"{c.agreement[j].max_abs:.1e}" if c.agreement[j].compared else "n/a" for c in cols]
         if args.markdown:
             print(f"| `{sig}` | {scale:.3g} | " + " | ".join(vals) + " |")
         else:
@@ -692,5 +819,34 @@ def command(args, fmus, scenarios=None) -> int:
               f"|diff| = {a.max_abs:.2e})")
         if c.first_row_note:
             print(f"#   {c.first_row_note}")
-    return 0 if worst <= 1e-9 else 1
+        for note in c.notes:
+            print(f"#   {note}")
+    failed = False
+    judged = [c for c in cols if c.criteria is not None]
+    if judged:
+        print(f"# the scenario's criteria: our run of each algorithm, and each engine's record of the "
+              f"plain archive (value, and FAIL where it does not pass)")
+        heads = [f"ours {a}" for a in rep["references"]] + [c.label for c in judged]
+        ours = {a: {c.name: c for c in r.criteria} for a, r in rep["references"].items()}
+        names = [c.name for c in next(iter(rep["references"].values())).criteria]
 
+        def cell(cr) -> str:
+            return _fmt_value(cr.value) + ("" if cr.passed else " FAIL")
+
+        if args.markdown:
+            print("\n| criterion | limit | " + " | ".join(heads) + " |")
+            print("|---|---:|" + "---:|" * len(heads))
+        for i, name in enumerate(names):
+            cells = [cell(ours[a][name]) for a in rep["references"]] + [cell(c.criteria[i]) for c in judged]
+            spec = next(iter(rep["references"].values())).criteria[i]
+            if args.markdown:
+                print(f"| {name} | {spec.op} {spec.limit:g} | " + " | ".join(cells) + " |")
+            else:
+                print(f"{name}  ({spec.op} {spec.limit:g}): " +
+                      "  ".join(f"{h}={v}" for h, v in zip(heads, cells)))
+        for c in judged:
+            bad = [cr.name for cr in c.criteria if not cr.passed]
+            failed = failed or bool(bad)
+            print(f"# {c.label}: {len(c.criteria) - len(bad)} of {len(c.criteria)} criteria pass"
+                  + (f"; failing: {'; '.join(bad)}" if bad else ""))
+    return 0 if worst <= 1e-9 and not failed else 1

@@ -19,7 +19,7 @@ from tests import engines
 pytestmark = pytest.mark.interop
 
 ROOT = Path(__file__).resolve().parents[1]
-LEMNISCATE = ROOT / "scenarios" / "lemniscate-jacobi.toml"   # the engines' algorithm, at 200 Hz
+LEMNISCATE = ROOT / "scenarios" / "lemniscate-jacobi.toml"   # the engines' algorithm, at 200 Hz   # the engines' algorithm, at 200 Hz
 TOL = 1e-9
 
 
@@ -116,8 +116,13 @@ def test_archive_holds_the_system(archive, system, quad_fmus):
     got = {(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in inner}
     want = {(l.src_fmu, l.src.name, l.dst_fmu, l.dst.name) for l in system.links}
     assert got == want and len(inner) == len(system.links)
-    # components in the stepping order the scenario implies (Jacobi here: states first)
-    assert [c.name for c in doc.system.elements] == ["reference", "plant", "position", "attitude"]
+    # components in the stepping order the scenario implies (Jacobi here: the units without
+    # direct feedthrough (states, sources) first, then the attitude controller after the
+    # position controller whose outputs it takes)
+    listed = [c.name for c in doc.system.elements]
+    fed = [n for n in listed if any(system.infos[n].has_feedthrough(o) for o in system.infos[n].outputs)]
+    assert listed[len(listed) - len(fed):] == fed
+    assert listed.index("position") < listed.index("attitude")
 
 
 def test_archive_declares_system_inputs_and_outputs(connected_archive, system):
@@ -130,7 +135,7 @@ def test_archive_declares_system_inputs_and_outputs(connected_archive, system):
     exp = ssp.read_experiment(archive)
     event_vars = {(f, v.name): v for _, _, sets in system.events for f, v, _ in sets}
     recorded = {(f, v.name): v for f in system.fmus for v in system.record_vars[f] if v.causality == "output"}
-    assert len(event_vars) == 2 and len(recorded) == len(system.recorded)     # every recorded signal is an output here
+    assert len(recorded) == len(system.recorded)     # every recorded signal is an output here
     want = {f"{f}.{n}": (v.causality, v.type) for (f, n), v in {**event_vars, **recorded}.items()}
     assert exp.system_connectors == want
     assert sorted(exp.system_inputs) == sorted((f"{f}.{n}", f, n) for f, n in event_vars)
@@ -273,9 +278,24 @@ def test_a_bad_start_file_is_refused_at_initialization(quad_fmus, tmp_path, capf
     assert "'no_such_parameter' is not a parameter or input" in capfd.readouterr().out
 
 
+#: the flight up to the end of the convergence after the take-off (keeps the engine runs short)
+SHORT_STOP = 9.5
+
+
 @pytest.fixture(scope="module")
-def jacobi(quad_fmus):
-    r = run_scenario(LEMNISCATE, resolver=quad_fmus, algorithm="jacobi", plots=False)
+def short_scenario():
+    import dataclasses
+    return dataclasses.replace(load_scenario(LEMNISCATE), stop_time=SHORT_STOP)
+
+
+@pytest.fixture(scope="module")
+def short_archive(quad_fmus, short_scenario, tmp_path_factory):
+    return ssp.export_ssp(short_scenario, tmp_path_factory.mktemp("ssp") / "short.ssp", quad_fmus)
+
+
+@pytest.fixture(scope="module")
+def jacobi(quad_fmus, short_scenario):
+    r = run_scenario(short_scenario, resolver=quad_fmus, algorithm="jacobi", plots=False)
     assert r.status == "completed", r.message
     return r
 
@@ -286,15 +306,85 @@ def test_no_system_connectors_by_default(archive):
 
 
 @pytest.mark.parametrize("engine", list(masters.ENGINES))
-def test_engines_run_the_archive_with_our_results(engine, archive, jacobi):
+def test_engines_run_the_archive_with_our_results(engine, short_archive, jacobi):
+    """Each engine loads the plain archive itself (nothing applied from here): its record
+    is ours, first point included, to 1e-9 relative (signals it cannot record aside)."""
     engines.require(engine)
-    spec = masters.system_from_ssp(archive, record=jacobi.names)
+    archive = short_archive
+    spec = masters.system_from_ssp(archive, record=jacobi.names, events=False)
+    assert spec.events == []
     run = masters.ENGINES[engine](spec, ssp=archive)
     assert run.values.shape == jacobi.exchanged.shape
-    assert np.array_equal(run.values[0], jacobi.exchanged[0])
-    table = masters.compare(jacobi.names, jacobi.exchanged, run.values, jacobi.time)
+    kept = [j for j, s in enumerate(jacobi.names) if s not in run.unrecorded]
+    assert np.array_equal(run.values[0, kept], jacobi.exchanged[0, kept])
+    assert set(run.unrecorded) <= {"sequencer.enable"}        # libcosim: no Boolean time series
+    table = masters.compare(jacobi.names, jacobi.exchanged, run.values, jacobi.time, skip=run.unrecorded)
     worst = sorted(table, key=lambda a: -a.max_abs / a.scale)[:3]
     print(f"\n{engine} from SSP: largest differences " + ", ".join(
         f"{a.signal} {a.max_abs:.3g} at t = {a.at_time:g} s" for a in worst))
     bad = [a for a in table if not a.max_abs <= TOL * a.scale]
     assert not bad, "; ".join(f"{a.signal}: {a.max_abs:.3g} at t = {a.at_time:g} s" for a in bad[:5])
+
+
+def test_libcosim_flies_the_plain_archive_by_itself(quad_fmus, tmp_path):
+    """The archive `quadfmu export-ssp` writes, run by libcosimpy alone as its user would
+    (CosimExecution.from_ssp_file, the step size from the archive, its time-series observer,
+    simulate_until), with no quadfmu code between the archive and the engine: the flight
+    sequence is in the archive (the sequencer FMU), so the vehicle rests on the ground until
+    it is armed at 4.5 s, takes off and converges to ||e_p|| < 0.1 m within 3 s of the
+    position controller taking over at 6 s (the scenario's convergence criterion), and every
+    sample agrees with our orchestrator's Jacobi run to 1e-9 relative. The flight is cut at
+    9.5 s (the take-off and the convergence) to keep the test short."""
+    engines.require("libcosim")
+    import dataclasses
+
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.ERROR)
+    sc = dataclasses.replace(load_scenario(LEMNISCATE), stop_time=9.5)
+    assert sc.events == [] and any(f.fmu == "QuadSequencer" for f in sc.fmus.values())
+    archive = ssp.export_ssp(sc, tmp_path / "flight.ssp", quad_fmus)
+    ours = run_scenario(sc, resolver=quad_fmus, algorithm="jacobi", plots=False)
+    assert ours.status == "completed", ours.message
+    n = sc.n_steps
+
+    # --- libcosimpy only, from here to the samples
+    ex = CosimExecution.from_ssp_file(str(archive))
+    obs = CosimObserver.create_time_series(buffer_size=n + 1)
+    ex.add_observer(obs)
+    signals = [s for s in ours.names if s.split(".")[0] in ("plant", "reference", "position")]
+    slots = {}
+    for sig in signals:
+        inst, var = sig.split(".", 1)
+        i = ex.slave_index_from_instance_name(inst)
+        ref = {v.name.decode(): v.reference for v in ex.slave_variables(i)}[var]
+        obs.start_time_series(i, ref, CosimVariableType.REAL)
+        slots[sig] = (i, ref)
+    assert ex.simulate_until(int(round(sc.stop_time * 1e9)))
+    got, steps = {}, {}
+    for sig, (i, ref) in slots.items():       # (time points in ns, step numbers, values)
+        times_ns, steps[sig], got[sig] = map(np.array, obs.time_series_real_samples(
+            i, ref, from_step=1, sample_count=n))
+    # --- end of libcosimpy
+
+    for sig, x in got.items():
+        assert len(x) == n and list(steps[sig]) == list(range(1, n + 1)), sig
+    t = times_ns * 1e-9                               # after steps 1 .. n
+    assert np.max(np.abs(t - (sc.start_time + np.arange(1, n + 1) * sc.step_size))) < 1e-9
+    p = np.stack([got[f"plant.p_{a}"] for a in "xyz"])
+    p_d = np.stack([got[f"reference.p_d_{a}"] for a in "xyz"])
+    # on the ground, motors idle, until armed at 4.5 s; then off the ground
+    assert np.all(p[:, t < 4.5 - 1e-9] == 0.0)
+    assert p[2, -1] < -0.5
+    # the scenario's convergence criterion: ||e_p|| < 0.1 m from 9 s on
+    e = np.linalg.norm(p - p_d, axis=0)
+    assert np.all(e[t >= 9.0 - 1e-9] < 0.1), float(e[t >= 9.0 - 1e-9].max())
+    # and the samples are our orchestrator's (the read after step k is exchanged row k)
+    for j, sig in enumerate(ours.names):
+        if sig in got:
+            x, y = got[sig], ours.exchanged[1:n + 1, j]
+            scale = max(1.0, float(np.max(np.abs(y))))
+            assert np.max(np.abs(x - y)) <= TOL * scale, sig
