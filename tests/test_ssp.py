@@ -19,7 +19,7 @@ from tests import engines
 pytestmark = pytest.mark.interop
 
 ROOT = Path(__file__).resolve().parents[1]
-LEMNISCATE = ROOT / "scenarios" / "lemniscate-jacobi.toml"   # the engines' algorithm, at 200 Hz   # the engines' algorithm, at 200 Hz
+LEMNISCATE = ROOT / "scenarios" / "lemniscate-jacobi.toml"   # the engines' algorithm, at 200 Hz
 TOL = 1e-9
 
 
@@ -305,7 +305,9 @@ def test_no_system_connectors_by_default(archive):
     assert not exp.system_connectors and not exp.system_inputs and not exp.system_outputs
 
 
-@pytest.mark.parametrize("engine", list(masters.ENGINES))
+# the container assembles and unpacks every FMU again (tens of seconds): slow
+@pytest.mark.parametrize("engine", [pytest.param(e, marks=pytest.mark.slow) if e == "container" else e
+                                    for e in masters.ENGINES])
 def test_engines_run_the_archive_with_our_results(engine, short_archive, jacobi):
     """Each engine loads the plain archive itself (nothing applied from here): its record
     is ours, first point included, to 1e-9 relative (signals it cannot record aside)."""
