@@ -122,6 +122,11 @@ class QuadfmuSlave(Fmi2Slave):
         self._stale = self._lazy
         self._fresh = False
         self._start_error = self._packaged_start_values()
+        # In initialization mode a parameter set after enterInitializationMode (FMI 2.0
+        # allows it for fixed parameters; Ecos applies its parameter sets so) rebuilds the
+        # model at the next get, so that the outputs answered there follow it.
+        self._in_init = False
+        self._rebuild = False
 
     # -- declaration -----------------------------------------------------
     def _declare(self, port, causality, variability, initial):
@@ -286,6 +291,9 @@ class QuadfmuSlave(Fmi2Slave):
         self._fast[key] = scope["put"]
 
     def _get(self, vrs, typ):
+        if self._rebuild:
+            self._rebuild = False
+            self._initialize(report=False)
         if self._stale and not self._initialized and self.model is not None:
             self._refresh(None)          # initialization mode: outputs follow the inputs
         v = self._values
@@ -306,6 +314,8 @@ class QuadfmuSlave(Fmi2Slave):
 
     def _set(self, vrs, values, typ):
         self._stale = self._lazy
+        if self._in_init and not self._fixed_vrs.isdisjoint(vrs):
+            self._rebuild = True
         store = self._values
         key = ("set", typ)
         if vrs == self._checked[key]:
@@ -461,10 +471,12 @@ class QuadfmuSlave(Fmi2Slave):
         # Outputs are available during initialization mode (initial = calculated):
         # build the model from the parameters set so far; errors are reported at exit.
         self._initialize(report=False)
+        self._in_init = True
 
     def exit_initialization_mode(self):
         # Rebuild from the final parameters and inputs, with fresh internal state; a
         # controller's outputs are then those of the inputs set in initialization mode.
+        self._in_init = self._rebuild = False
         self._initialize(report=True)
         if self._lazy and self.model is not None:
             self._refresh(None)

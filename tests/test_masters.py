@@ -180,3 +180,41 @@ def test_an_engine_that_does_not_load_fails_its_tests_unless_opted_out(monkeypat
     monkeypatch.setenv(engines.OPT_OUT, "1")
     with pytest.raises(pytest.skip.Exception):
         engines.require("ecos")
+
+
+def test_outputs_in_initialization_follow_parameters_set_there(quad_fmus, tmp_path):
+    """FMI 2.0 lets a host set a fixed parameter in initialization mode, and Ecos applies its
+    parameter sets so (after each instance's enterInitializationMode, before its exchange of
+    initial values): the outputs a get answers there must follow that value. The
+    sequencer's start mode 0 set after enterInitializationMode is its output at once, not
+    its default 2; and the position controller's thrust at t = 0 under Ecos, with the mode
+    connected from it and the values given as an Ecos parameter set, is the idle one (0)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    path = str(quad_fmus["QuadSequencer"])
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path, str(tmp_path / "seq")),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="sequencer")
+    fmu.instantiate()
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        assert fmu.getInteger([vr["mode"]]) == [2]              # the default, mode0 = 2
+        fmu.setInteger([vr["mode0"]], [0])
+        assert fmu.getInteger([vr["mode"]]) == [0]
+        fmu.exitInitializationMode()
+        assert fmu.getInteger([vr["mode"]]) == [0]
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()
+
+    need("ecos")
+    spec = masters.SystemSpec(
+        name="idle", instances={"sequencer": path, "position": str(quad_fmus["QuadPositionController"])},
+        parameters={"sequencer": [("mode0", "Integer", 0)], "position": [("a_takeoff", "Real", 0.5)]},
+        connections=[("sequencer", "mode", "position", "mode")], connection_types=["Integer"],
+        events=[], step_size=0.01, start_time=0.0, n_steps=2, record=["position.T"])
+    run = masters.run_ecos(spec)
+    assert list(run.values[:, 0]) == [0.0, 0.0, 0.0]       # idle: no thrust, from t = 0 on
