@@ -221,7 +221,7 @@ def run_libcosim(spec: SystemSpec, ssp: str | Path | None = None, algorithm: str
             if index[name] < 0:
                 raise RuntimeError(f"libcosim could not add {name} ({path})")
     else:
-        ex = CosimExecution.from_ssp_file(str(ssp), step_size=h_ns)
+        ex = CosimExecution.from_ssp_file(str(ssp))      # its step size: the archive's
         index = {name: ex.slave_index_from_instance_name(name) for name in spec.instances}
         missing = [n for n, i in index.items() if i is None]
         if missing:
@@ -682,7 +682,7 @@ def _reference(sc, resolver, algorithm: str, variant: str | None):
 
 def agreement_report(scenario, resolver, engines=None, ssp: bool = False,
                      algorithms: Sequence[str] = ("jacobi", "gauss-seidel"),
-                     variant: str | None = None) -> dict:
+                     variant: str | None = None, step_size: float | None = None) -> dict:
     """Run the scenario (a path or a Scenario; one variant: ``variant``, by default the
     first one) with our orchestrator under each algorithm and on each available engine
     that has it, from the system built in code (the scenario's events applied between
@@ -690,13 +690,20 @@ def agreement_report(scenario, resolver, engines=None, ssp: bool = False,
     loaded by the engine itself with nothing applied from here, and the scenario's
     criteria evaluated on what the engine recorded (:func:`engine_criteria`). Compares
     the raw records (RunResult.exchanged, what was read after initialization and after
-    each step). Returns {"references": {algorithm: RunResult}, "columns": [Column,
-    ...], "skipped": {engine: reason}, "variant": variant}."""
+    each step). ``step_size`` runs the scenario at another step (the stop time kept on
+    its grid). An algorithm under which our own run fails or diverges is not compared.
+    Returns {"references": {algorithm: RunResult}, "columns": [Column, ...], "skipped":
+    {engine: reason}, "failed": {algorithm: message}, "variant": variant}."""
+    import dataclasses
     import tempfile
 
     from quadfmu.orchestrator import Scenario, load_scenario, prepare_system
 
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if step_size is not None:
+        n = int(round((sc.stop_time - sc.start_time) / step_size))
+        sc = dataclasses.replace(sc, step_size=float(step_size), stop_time=sc.start_time + n * float(step_size))
+    failed: dict[str, str] = {}
     if variant is None and sc.variants:
         variant = next(iter(sc.variants))
     refs: dict[str, Any] = {}
@@ -712,7 +719,11 @@ def agreement_report(scenario, resolver, engines=None, ssp: bool = False,
             runnable = [e for e in wanted if e not in skipped and algorithm in ENGINE_ALGORITHMS[e]]
             if not runnable:
                 continue
-            ref = _reference(sc, resolver, algorithm, variant)
+            try:
+                ref = _reference(sc, resolver, algorithm, variant)
+            except RuntimeError as e:
+                failed[algorithm] = str(e)
+                continue
             refs[algorithm] = ref
             spec = system_from_scenario(sc, resolver, variant, record=ref.names, algorithm=algorithm)
             archive = None
@@ -743,7 +754,8 @@ def agreement_report(scenario, resolver, engines=None, ssp: bool = False,
                             col.notes.append(f"the scenario's {len(sc.events)} [[events]] are not in the "
                                              f"archive's standard content and were not applied")
                     columns.append(col)
-    return {"references": refs, "columns": columns, "skipped": skipped, "variant": variant}
+    return {"references": refs, "columns": columns, "skipped": skipped, "failed": failed,
+            "variant": variant, "scenario": sc}
 
 
 def configure(p, default_scenario: str | None = None) -> None:
@@ -762,6 +774,9 @@ def configure(p, default_scenario: str | None = None) -> None:
                    help="comma-separated algorithms to compare (default: %(default)s)")
     p.add_argument("--variant", default=None,
                    help="the variant to run, for a scenario that has variants (default: its first)")
+    p.add_argument("--step-size", type=float, default=None,
+                   help="run the scenario at this step instead of its own (e.g. 0.005 for Jacobi "
+                        "coupling, which is unstable at the paper's 100 Hz)")
     p.add_argument("--markdown", action="store_true", help="print Markdown tables")
 
 
@@ -787,11 +802,15 @@ def command(args, fmus, scenarios=None) -> int:
     if args.variant is not None and args.variant not in sc.variants:
         raise UsageError(f"{path}: unknown variant {args.variant!r}"
                          + (f" (one of {', '.join(sc.variants)})" if sc.variants else " (it has none)"))
+    if args.step_size is not None and not (math.isfinite(args.step_size) and args.step_size > 0):
+        raise UsageError(f"--step-size: must be a positive number, got {args.step_size}")
     rep = agreement_report(sc, fmus(), engines=engines, ssp=args.ssp, algorithms=algorithms,
-                           variant=args.variant)
+                           variant=args.variant, step_size=args.step_size)
     cols = rep["columns"]
     for engine, why in rep["skipped"].items():
         print(f"# {engine}: not available ({why})")
+    for algorithm, why in rep["failed"].items():
+        print(f"# our {algorithm} run of {path.name}: {why}; no engine compared under {algorithm}")
     if not cols:
         print("# no engine could run this scenario")
         return 1
@@ -849,4 +868,4 @@ def command(args, fmus, scenarios=None) -> int:
             failed = failed or bool(bad)
             print(f"# {c.label}: {len(c.criteria) - len(bad)} of {len(c.criteria)} criteria pass"
                   + (f"; failing: {'; '.join(bad)}" if bad else ""))
-    return 0 if worst <= 1e-9 and not failed else 1
+    return 0 if worst <= 1e-9 and not failed and not rep["failed"] else 1

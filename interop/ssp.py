@@ -496,6 +496,12 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--variant", default=None, help="export this variant's system")
     p.add_argument("--fmu-dir", type=Path, default=None,
                    help="take FMUs by model name from DIR/<name>.fmu instead of building them")
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default=None,
+                   help="the algorithm the component order and the annotation are written for "
+                        "(default: the scenario's; libcosim and Ecos have Jacobi only)")
+    p.add_argument("--step-size", type=float, default=None,
+                   help="write the system at this step instead of the scenario's (e.g. 0.005 for "
+                        "Jacobi coupling, unstable at the paper's 100 Hz)")
     p.add_argument("--system-connectors", action="store_true",
                    help="add the system's inputs (the event variables) and outputs (the recorded "
                         "signals); libcosim and Ecos refuse an archive with them")
@@ -521,8 +527,14 @@ def command(args: argparse.Namespace, fmus, scenarios=None) -> int:
     resolver = model_resolver(args, fmus, dict)
     if args.out.suffix.lower() != ".ssp":
         raise UsageError(f"{args.out}: the archive name must end in .ssp")
+    if args.step_size is not None:
+        if not (math.isfinite(args.step_size) and args.step_size > 0):
+            raise UsageError(f"--step-size: must be a positive number, got {args.step_size}")
+        import dataclasses
+        n = int(round((sc.stop_time - sc.start_time) / args.step_size))
+        sc = dataclasses.replace(sc, step_size=args.step_size, stop_time=sc.start_time + n * args.step_size)
     try:
-        out = export_ssp(sc, args.out, resolver, args.variant, args.system_connectors,
+        out = export_ssp(sc, args.out, resolver, args.variant, args.system_connectors, args.algorithm,
                          string_bindings=args.string_bindings, configured_fmus=not args.built_fmus)
     except ValueError as e:
         raise UsageError(str(e)) from None

@@ -390,3 +390,23 @@ def test_libcosim_flies_the_plain_archive_by_itself(quad_fmus, tmp_path):
             x, y = got[sig], ours.exchanged[1:n + 1, j]
             scale = max(1.0, float(np.max(np.abs(y))))
             assert np.max(np.abs(x - y)) <= TOL * scale, sig
+
+
+@pytest.mark.slow
+def test_fmpys_ssp_runner_flies_the_plain_archive(short_archive, short_scenario):
+    """fmpy's own SSP runner (what a user who only has fmpy tries first), on the plain
+    archive with nothing else: the sequencer arms the vehicle at 4.5 s, it rests on the
+    ground before, and it converges to ||e_p|| < 0.1 m within 3 s of the position
+    controller taking over at 6 s (the scenario's convergence criterion). fmpy's runner has
+    its own coupling, so only the flight's properties are checked, not our records."""
+    from fmpy.ssp.simulation import simulate_ssp
+
+    sc = short_scenario
+    r = simulate_ssp(str(short_archive), stop_time=sc.stop_time, step_size=sc.step_size)
+    t = r["time"]
+    p = np.stack([r[f"plant.p_{a}"] for a in "xyz"])
+    p_d = np.stack([r[f"reference.p_d_{a}"] for a in "xyz"])
+    assert np.all(p[:, t < 4.5 - 1e-9] == 0.0)
+    assert np.all(r["sequencer.mode"][t < 4.5 - 1e-9] == 0) and r["sequencer.mode"][-1] == 2
+    e = np.linalg.norm(p - p_d, axis=0)
+    assert np.all(e[t >= 9.0 - 1e-9] < 0.1), float(e[t >= 9.0 - 1e-9].max())
