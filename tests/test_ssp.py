@@ -403,7 +403,9 @@ def test_fmpys_ssp_runner_flies_the_plain_archive(short_archive, short_scenario)
 
     sc = short_scenario
     r = simulate_ssp(str(short_archive), stop_time=sc.stop_time, step_size=sc.step_size)
-    t = r["time"]
+    # fmpy's runner labels the values it reads after doStep(t, h) with t
+    t = r["time"] + sc.step_size
+    assert len(t) == sc.n_steps and t[-1] == pytest.approx(sc.stop_time)
     p = np.stack([r[f"plant.p_{a}"] for a in "xyz"])
     p_d = np.stack([r[f"reference.p_d_{a}"] for a in "xyz"])
     assert np.all(p[:, t < 4.5 - 1e-9] == 0.0)
