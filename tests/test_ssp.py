@@ -412,3 +412,25 @@ def test_fmpys_ssp_runner_flies_the_plain_archive(short_archive, short_scenario)
     assert np.all(r["sequencer.mode"][t < 4.5 - 1e-9] == 0) and r["sequencer.mode"][-1] == 2
     e = np.linalg.norm(p - p_d, axis=0)
     assert np.all(e[t >= 9.0 - 1e-9] < 0.1), float(e[t >= 9.0 - 1e-9].max())
+
+
+def test_masters_evaluates_the_scenarios_criteria_on_the_engines_record(quad_fmus, short_scenario):
+    """`quadfmu masters --ssp`: libcosim runs the plain archive with nothing applied, and the
+    scenario's criteria, evaluated with our metrics code on what libcosim recorded
+    (time-aligned as our orchestrator aligns its own record), give our run's verdicts and
+    values (to 1e-9 relative): the convergence after the take-off passes there, and the
+    bounds on the thrust and on ||u_sat||."""
+    engines.require("libcosim")
+    rep = masters.agreement_report(short_scenario, quad_fmus, engines=["libcosim"], ssp=True,
+                                   algorithms=["jacobi"])
+    ours = rep["references"]["jacobi"].criteria
+    (col,) = [c for c in rep["columns"] if c.source == "SSP"]
+    assert col.criteria is not None and len(col.criteria) == len(ours)
+    for mine, theirs in zip(ours, col.criteria):
+        assert (mine.name, mine.passed) == (theirs.name, theirs.passed)
+        if np.isfinite(mine.value):
+            assert theirs.value == pytest.approx(mine.value, rel=1e-9, abs=1e-12), mine.name
+        else:
+            assert not np.isfinite(theirs.value), mine.name
+    passed = {c.metric for c in col.criteria if c.passed}
+    assert {"settle_takeoff_s", "min_thrust_N", "max_usat_minus_kmin"} <= passed
