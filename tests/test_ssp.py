@@ -82,8 +82,9 @@ def _md_variables(fmu: bytes) -> dict:
     return out
 
 
-def test_archive_holds_the_system(archive, system, quad_fmus):
+def test_archive_holds_the_system(archive, system, quad_fmus, tmp_path):
     from fmpy.ssp.ssd import read_ssd
+    from fmpy.validation import validate_fmu
 
     doc = read_ssd(str(archive), validate=False)
     comps = {c.name: c for c in doc.system.elements}
@@ -104,6 +105,9 @@ def test_archive_holds_the_system(archive, system, quad_fmus):
                 for item in zb.namelist():
                     if item != "modelDescription.xml":
                         assert zp.read(item) == zb.read(item), item
+            # and a valid FMU (fmpy's validation: schema, start values, model structure)
+            (tmp_path / f"{name}.fmu").write_bytes(packed)
+            assert validate_fmu(str(tmp_path / f"{name}.fmu")) == [], name
             want_md, got_md = _md_variables(built), _md_variables(packed)
             assert set(want_md) == set(got_md)
             # connectors: every input, output and parameter with its type, but String ones
