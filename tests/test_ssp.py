@@ -438,3 +438,18 @@ def test_masters_evaluates_the_scenarios_criteria_on_the_engines_record(quad_fmu
             assert not np.isfinite(theirs.value), mine.name
     passed = {c.metric for c in col.criteria if c.passed}
     assert {"settle_takeoff_s", "min_thrust_N", "max_usat_minus_kmin"} <= passed
+
+
+def test_built_fmus_only_with_string_bindings(quad_fmus, tmp_path):
+    """--built-fmus packs the built FMUs unchanged; a scenario's String parameters then
+    live only in String bindings, so without --string-bindings the export is refused
+    (naming them) rather than writing an archive that runs other Strings."""
+    circle = ROOT / "scenarios" / "circle.toml"
+    with pytest.raises(ValueError, match=r"reference\.kind.*would be lost"):
+        ssp.export_ssp(circle, tmp_path / "a.ssp", quad_fmus, configured_fmus=False)
+    out = ssp.export_ssp(circle, tmp_path / "b.ssp", quad_fmus, configured_fmus=False, string_bindings=True)
+    exp = ssp.read_experiment(out)
+    assert exp.components["reference"].parameters["kind"] == ("String", "circle")
+    with zipfile.ZipFile(out) as zf:
+        packed = zf.read(exp.components["reference"].source)
+    assert packed == Path(quad_fmus["QuadReference"]).read_bytes()
