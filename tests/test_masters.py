@@ -3,8 +3,9 @@ fmu-manipulation-toolbox's FMU Container, against our orchestrator, over the who
 
 Agreement: for every recorded signal x, max_k |x_engine - x_ours| <= 1e-9 * max(1, max_k |x_ours|),
 and the first recorded point (after the initialization exchange) is identical.
-Both engines have only a Jacobi algorithm; the scenario's events are applied between
-steps from Python (neither engine has timed events in its system description).
+Both engines have only a Jacobi algorithm. The lemniscate's arming and mode switches come
+from the sequencer FMU, connected to the controllers as Integer and Boolean signals (libcosim's
+time-series observer cannot record a Boolean: sequencer.enable is not compared there).
 """
 from __future__ import annotations
 
@@ -64,13 +65,18 @@ def gauss_seidel(quad_fmus, scenario_path):
 
 
 @pytest.fixture(scope="module")
-def without_events(quad_fmus, scenario_path):
-    sc = dataclasses.replace(load_scenario(scenario_path), events=[])
-    return run_scenario(sc, resolver=quad_fmus, algorithm="jacobi", plots=False)
+def without_switches(quad_fmus, scenario_path, tmp_path_factory):
+    """The same system with every switch of the sequencer after the end of the run: the
+    controllers keep mode 0 and enable false, as they would if an engine did not deliver
+    the sequencer's Integer and Boolean outputs."""
+    path = tmp_path_factory.mktemp("no-switches") / "no-switches.toml"
+    path.write_text(f"extends = {str(scenario_path)!r}\n[fmus.sequencer]\n"
+                    "parameters = { mode_t_1 = 1000.0, mode_t_2 = 1001.0, enable_t_1 = 1000.0 }\n")
+    return run_scenario(path, resolver=quad_fmus, algorithm="jacobi", plots=False)
 
 
 def agreement_table(ref, run) -> list[masters.Agreement]:
-    return masters.compare(ref.names, ref.exchanged, run.values, ref.time)
+    return masters.compare(ref.names, ref.exchanged, run.values, ref.time, skip=run.unrecorded)
 
 
 @pytest.mark.parametrize("engine", list(masters.ENGINES))
@@ -91,7 +97,10 @@ def test_engine_matches_jacobi_over_the_whole_run(engine, engine_runs, jacobi, s
 @pytest.mark.parametrize("engine", list(masters.ENGINES))
 def test_first_point_after_initialization_is_identical(engine, engine_runs, jacobi):
     need(engine)
-    assert np.array_equal(engine_runs[engine].values[0], jacobi.exchanged[0])
+    run = engine_runs[engine]
+    kept = [j for j, s in enumerate(jacobi.names) if s not in run.unrecorded]
+    assert set(run.unrecorded) <= {"sequencer.enable"}
+    assert np.array_equal(run.values[0, kept], jacobi.exchanged[0, kept])
 
 
 @pytest.mark.parametrize("engine", list(masters.ENGINES))
@@ -111,18 +120,19 @@ def test_engines_run_jacobi_not_gauss_seidel(engine, engine_runs, gauss_seidel):
     need(engine)
     gs = gauss_seidel
     run = engine_runs[engine]
-    table = masters.compare(gs.names, gs.exchanged, run.values, gs.time)
+    table = masters.compare(gs.names, gs.exchanged, run.values, gs.time, skip=run.unrecorded)
     assert max(a.max_abs / a.scale for a in table) > 1e3 * TOL
 
 
 @pytest.mark.parametrize("engine", list(masters.ENGINES))
-def test_events_are_applied(engine, engine_runs, without_events):
-    """Without the scenario's events the run is a different one; the engine's run is
-    the one with the events."""
+def test_the_sequencer_drives_the_controllers(engine, engine_runs, without_switches):
+    """Without the sequencer's switches the run is a different one (the vehicle stays on
+    the ground); the engine's run is the one with them: the engine delivers the Integer
+    and Boolean signals."""
     need(engine)
-    no_events = without_events
+    other = without_switches
     run = engine_runs[engine]
-    table = masters.compare(no_events.names, no_events.exchanged, run.values, no_events.time)
+    table = masters.compare(other.names, other.exchanged, run.values, other.time, skip=run.unrecorded)
     assert max(a.max_abs / a.scale for a in table) > 1e3 * TOL
 
 
@@ -154,9 +164,9 @@ def test_container_sequential_mode_is_our_gauss_seidel(quad_fmus):
     assert differs <= late_source
     # listed the other way round (sources first), sequential mode is not our Gauss-Seidel
     n = 800                   # through the take-off at 4.5 s and the take-over at 6 s
-    wrong = dataclasses.replace(spec, order=["reference", "plant", "position", "attitude"], n_steps=n)
+    wrong = dataclasses.replace(spec, order=["reference", "plant", "sequencer", "position", "attitude"], n_steps=n)
     other = masters.run_container(wrong, algorithm="gauss-seidel")
-    table = masters.compare(gs.names, gs.exchanged[:n + 1], other.values, gs.time[:n + 1])
+    table = masters.compare(gs.names, gs.exchanged[:n + 1], other.values, gs.time[:n + 1], skip=other.unrecorded)
     assert max(a.max_abs / a.scale for a in table) > 1e3 * TOL
 
 
