@@ -101,6 +101,7 @@ class QuadfmuSlave(Fmi2Slave):
             var = Fmi2Variability.continuous if port.type == "Real" else Fmi2Variability.discrete
             self._declare(port, Fmi2Causality.output, var, Fmi2Initial.calculated)
         self._fixed_vrs = frozenset(self.vr[n] for port in self.PARAMETERS for n in port.names)
+        self._rebuild = False        # a parameter was set since the model was built
         self._checked = {(op, t): None for op in ("get", "set") for t in _TYPES}
         self._fast = {}              # (op, type) -> the read or write of the checked list
         self._initialized = False
@@ -122,11 +123,6 @@ class QuadfmuSlave(Fmi2Slave):
         self._stale = self._lazy
         self._fresh = False
         self._start_error = self._packaged_start_values()
-        # In initialization mode a parameter set after enterInitializationMode (FMI 2.0
-        # allows it for fixed parameters; Ecos applies its parameter sets so) rebuilds the
-        # model at the next get, so that the outputs answered there follow it.
-        self._in_init = False
-        self._rebuild = False
 
     # -- declaration -----------------------------------------------------
     def _declare(self, port, causality, variability, initial):
@@ -291,11 +287,11 @@ class QuadfmuSlave(Fmi2Slave):
         self._fast[key] = scope["put"]
 
     def _get(self, vrs, typ):
-        if self._rebuild:
-            self._rebuild = False
-            self._initialize(report=False)
-        if self._stale and not self._initialized and self.model is not None:
-            self._refresh(None)          # initialization mode: outputs follow the inputs
+        if not self._initialized and self.model is not None:
+            if self._rebuild:            # initialization mode: outputs follow the parameters
+                self._initialize(report=False)
+            if self._stale and self.model is not None:
+                self._refresh(None)      # ... and the inputs
         v = self._values
         key = ("get", typ)
         if vrs == self._checked[key]:
@@ -314,7 +310,10 @@ class QuadfmuSlave(Fmi2Slave):
 
     def _set(self, vrs, values, typ):
         self._stale = self._lazy
-        if self._in_init and not self._fixed_vrs.isdisjoint(vrs):
+        if not self._initialized and self.model is not None and not self._fixed_vrs.isdisjoint(vrs):
+            # a parameter set in initialization mode, after the model was built from the
+            # parameters set before: the outputs read in initialization mode must follow it
+            # (a host may set parameters after fmi2EnterInitializationMode)
             self._rebuild = True
         store = self._values
         key = ("set", typ)
@@ -471,12 +470,10 @@ class QuadfmuSlave(Fmi2Slave):
         # Outputs are available during initialization mode (initial = calculated):
         # build the model from the parameters set so far; errors are reported at exit.
         self._initialize(report=False)
-        self._in_init = True
 
     def exit_initialization_mode(self):
         # Rebuild from the final parameters and inputs, with fresh internal state; a
         # controller's outputs are then those of the inputs set in initialization mode.
-        self._in_init = self._rebuild = False
         self._initialize(report=True)
         if self._lazy and self.model is not None:
             self._refresh(None)
@@ -485,6 +482,7 @@ class QuadfmuSlave(Fmi2Slave):
 
     def _initialize(self, report: bool):
         self.error = None
+        self._rebuild = False
         self._stale = self._lazy
         self._fresh = False
         if self._start_error is not None:
