@@ -859,7 +859,8 @@ def command(args, fmus, scenarios=None) -> int:
             cells = [cell(ours[a][name]) for a in rep["references"]] + [cell(c.criteria[i]) for c in judged]
             spec = next(iter(rep["references"].values())).criteria[i]
             if args.markdown:
-                print(f"| {name} | {spec.op} {spec.limit:g} | " + " | ".join(cells) + " |")
+                print(f"| {name.replace('|', chr(92) + '|')} | {spec.op} {spec.limit:g} | "
+                      + " | ".join(cells) + " |")
             else:
                 print(f"{name}  ({spec.op} {spec.limit:g}): " +
                       "  ".join(f"{h}={v}" for h, v in zip(heads, cells)))
