@@ -7,8 +7,15 @@ interpreter), pythonfmu's Python package (pythonfmu bundles it) and the
 (:func:`runtime_modules`): the models of ``plant`` and ``controllers`` and the
 adapters of ``fmus``, nothing else (not this builder). They need only the
 standard library, so the host needs a CPython >= 3.10 with a shared libpython
-and no packages. Every FMU carries the same set, since the first FMU a process
-loads provides the ``quadfmu`` package for all of them.
+and no packages (or none at all: ``standalone``). Every FMU carries the same set.
+Inside the FMUs the package is called ``quadfmu_<key>`` (:func:`package_name`, a key of
+the bundled code) and the slave scripts ``<script>_<key>``, their imports rewritten at
+build time (the sources in the repository are unchanged): all Python FMUs of a process
+share one interpreter, and FMUs of different builds each import their own modules.
+
+With ``standalone`` (``quadfmu build --standalone``) each FMU also carries this
+CPython's runtime (:mod:`quadfmu.fmus.loader.runtime`, docs/standalone.md), which the
+loader starts, isolated, in a host process that has no Python.
 
 With a C compiler on the build machine, each FMU's Linux binary is quadfmu's
 loader (:mod:`quadfmu.fmus.loader`), which loads libpython itself, so that a
@@ -41,6 +48,7 @@ from pathlib import Path
 
 from . import compile as _compile
 from . import loader as _loader
+from .loader import runtime as _runtime
 
 #: model name -> slave script in this folder
 SLAVES = {
@@ -54,6 +62,7 @@ SLAVES = {
     "QuadRotors": "quadfmu_rotors.py",
     "QuadSensors": "quadfmu_sensors.py",
     "QuadWind": "quadfmu_wind.py",
+    "QuadSequencer": "quadfmu_sequencer.py",
 }
 
 #: the packages whose modules may run inside an FMU (tools such as this builder never do)
@@ -148,8 +157,32 @@ def runtime_modules() -> dict[str, Path]:
 
 
 def _sources() -> list[tuple[str, Path]]:
-    """(path inside the FMU's resources, source) of the runtime modules."""
+    """(path inside the FMU's resources, as in the repository's package ``quadfmu/``, source)
+    of the runtime modules."""
     return sorted((_bundle_path(name, path), path) for name, path in runtime_modules().items())
+
+
+def module_key() -> str:
+    """A key of the code that runs inside the FMUs: the runtime modules and slave scripts."""
+    h = hashlib.sha256()
+    for rel, path in _sources():
+        h.update(rel.encode())
+        h.update(path.read_bytes())
+    for slave in SLAVES.values():
+        h.update(slave.encode())
+        h.update((_HERE / slave).read_bytes())
+    return h.hexdigest()[:12]
+
+
+def package_name() -> str:
+    """The name of the ``quadfmu`` package inside the FMUs of this build: ``quadfmu_<key>``.
+
+    All Python FMUs of a process share one interpreter and one ``sys.modules``, so FMUs of
+    different builds (another version, a patched model) would otherwise run the modules of
+    whichever was loaded first. Under a name of its own build each FMU imports its own
+    modules; FMUs of one build share them. The slave scripts get the key too
+    (``quadfmu_plant_<key>``), since pythonfmu runs each as a top-level module of its name."""
+    return f"{_compile.PACKAGE}_{module_key()}"
 
 
 def _loader_plan() -> tuple[bool, str]:
@@ -166,12 +199,12 @@ def _models_plan(pure: bool) -> tuple[bool, str]:
     """Whether the FMUs will carry compiled models (see :func:`quadfmu.fmus.compile.plan`;
     not when compiling these sources failed before)."""
     ok, why = _compile.plan(pure)
-    if ok and _compile.failed_before():
+    if ok and _compile.failed_before(package_name()):
         return False, "compiling them failed before"
     return ok, why
 
 
-def content_hash(pure: bool = False) -> str:
+def content_hash(pure: bool = False, standalone: bool = False) -> str:
     import pythonfmu
     h = hashlib.sha256()
     h.update(f"pythonfmu {pythonfmu.__version__}; python {sys.version_info[:2]}".encode())
@@ -188,40 +221,65 @@ def content_hash(pure: bool = False) -> str:
     else:
         h.update(b"no loader")
     compiled, _ = _models_plan(pure)
+    h.update(f"package {package_name()}".encode())
     h.update(f"models compiled {_compile.content_key()}".encode() if compiled else b"models pure")
+    if standalone:
+        h.update(b"standalone")
+        h.update(_runtime.BOOT_SOURCE.read_bytes())
+        h.update(Path(_runtime.__file__).read_bytes())
+        lib = _loader.libpython()
+        h.update(f"{sys.version} {lib} {lib.stat().st_mtime_ns if lib else ''}".encode())
     return h.hexdigest()[:16]
 
 
-def _stage(dest: Path) -> Path:
-    """Copy the runtime modules into dest/quadfmu/, the real package layout."""
+def _stage(dest: Path, package: str) -> Path:
+    """Copy the runtime modules into dest/<package>/, the real package layout, with their
+    imports of ``quadfmu`` renamed to ``package``."""
     for rel, path in _sources():
-        target = dest / rel
+        target = dest / (package + rel[len(_compile.PACKAGE):])
         target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(path, target)
-    return dest / "quadfmu"
+        target.write_text(_compile.rename_package(path.read_text(encoding="utf-8"), package, str(path)),
+                          encoding="utf-8")
+        shutil.copystat(path, target)
+    return dest / package
 
 
-def _stage_compiled(pkg: Path, pure: bool) -> str:
-    """Copy the compiled models beside the staged ``.py`` files (unless ``pure``, or they
-    cannot be had here); returns the one line that says which models the FMUs carry."""
-    folder, why = (None, "--pure") if pure else _compile.ensure_compiled()
+def _compiled_files(package: str, pure: bool) -> tuple[list[tuple[str, Path]], str]:
+    """(path inside the FMU, file) of the compiled models of ``package`` (none when ``pure``,
+    or when they cannot be had here), and the one line that says which models the FMUs carry."""
+    folder, why = (None, "--pure") if pure else _compile.ensure_compiled(package=package)
     if folder is None:
-        return f"quadfmu build: the FMUs carry pure-Python models ({why})"
-    for rel, f in _compile.extensions(folder):
-        shutil.copy2(f, pkg.parent / rel)
-    return (f"quadfmu build: the FMUs carry compiled models (mypyc {_compile.mypyc_version()}, "
+        return [], f"quadfmu build: the FMUs carry pure-Python models ({why})"
+    return ([("resources/" + rel, f) for rel, f in _compile.extensions(folder, package)],
+            f"quadfmu build: the FMUs carry compiled models (mypyc {_compile.mypyc_version()}, "
             f"*{_compile.abi_suffix()}) beside the Python source, which any other Python imports")
 
 
-def build_all(out_dir, names=None, loader: bool = True, pure: bool = False) -> dict[str, Path]:
+def _add_stored(fmu: Path, files: list[tuple[str, Path]]) -> None:
+    """Append files to a built FMU, stored as pythonfmu stores its project files."""
+    import zipfile
+    with zipfile.ZipFile(fmu, "a") as zf:
+        for name, f in files:
+            zf.write(f, name)
+
+
+def build_all(out_dir, names=None, loader: bool = True, pure: bool = False,
+              standalone: bool = False) -> dict[str, Path]:
     """Build the FMUs (all, or those named) into ``out_dir``; returns name -> path.
 
     With ``loader`` (the default) and a C compiler, each FMU gets the clean-environment
     loader as its Linux binary; otherwise one line on stderr says why not. With a C
     compiler and mypyc, and not ``pure``, each FMU carries the compiled models too; one
-    line on stderr says which models the FMUs carry."""
+    line on stderr says which models the FMUs carry. With ``standalone`` each FMU also
+    carries this CPython's runtime (:mod:`quadfmu.fmus.loader.runtime`); when that cannot
+    be built here, :class:`~quadfmu.fmus.loader.runtime.RuntimeUnavailable` says why in one
+    line."""
     from pythonfmu.builder import FmuBuilder
 
+    if standalone:
+        ok, why = _runtime.plan()
+        if not ok:
+            raise _runtime.RuntimeUnavailable(f"cannot build standalone FMUs: {why}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     built = {}
@@ -235,27 +293,63 @@ def build_all(out_dir, names=None, loader: bool = True, pure: bool = False) -> d
                 print(f"quadfmu build: {e}; the FMUs keep pythonfmu's binary, so a non-Python host "
                       f"needs the environment that `quadfmu host-env` prints", file=sys.stderr)
         record = _loader.python_record()
-        pkg = _stage(tmp / "stage")
-        print(_stage_compiled(pkg, pure), file=sys.stderr)
+        package = package_name()
+        pkg = _stage(tmp / "stage", package)
+        # the compiled models go into each FMU after pythonfmu has built it: the builder
+        # imports the slave script in this process, which must not load them (an extension
+        # module cannot be loaded again once it has been dropped from sys.modules)
+        compiled, line = _compiled_files(package, pure)
+        print(line, file=sys.stderr)
         scripts = tmp / "scripts"
         scripts.mkdir()
+        key = package[len(_compile.PACKAGE) + 1:]
         for name, script in SLAVES.items():
             if names is not None and name not in names:
                 continue
-            shutil.copy2(_HERE / script, scripts / script)
+            own = scripts / f"{Path(script).stem}_{key}.py"
+            own.write_text(_compile.rename_package((_HERE / script).read_text(encoding="utf-8"), package,
+                                                   str(_HERE / script)), encoding="utf-8")
             # the builder imports the script by module name: it must see the staged package
             sys.path.insert(0, str(pkg.parent))
             try:
-                path = FmuBuilder.build_FMU(scripts / script, dest=out / f"{name}.fmu",
+                path = FmuBuilder.build_FMU(own, dest=out / f"{name}.fmu",
                                             project_files=[pkg],
                                             canGetAndSetFMUstate=True, canSerializeFMUstate=True)
             finally:
                 sys.path.remove(str(pkg.parent))
-                sys.modules.pop(Path(script).stem, None)
+                for m in [m for m in sys.modules if m == own.stem or m == package or m.startswith(package + ".")]:
+                    del sys.modules[m]           # the staged copy is deleted after the build
+            _add_stored(Path(path), compiled)
             if loader_so is not None:
                 _loader.install(Path(path), loader_so, record)
             built[name] = Path(path)
+        if standalone:
+            if loader_so is None:
+                raise _runtime.RuntimeUnavailable("cannot build standalone FMUs without quadfmu's loader "
+                                                  "(it needs a C compiler)")
+            _add_runtime(built, tmp, record)
     return built
+
+
+def _add_runtime(built: dict[str, Path], tmp: Path, record: str) -> None:
+    """Put one runtime, made for what all the built FMUs import, into each of them."""
+    import zipfile
+    resources = []
+    for name, path in built.items():
+        d = tmp / "unpacked" / name
+        with zipfile.ZipFile(path) as zf:
+            zf.extractall(d)
+        resources.append(d / "resources")
+    summary = _runtime.build_runtime(tmp / "runtime", resources)
+    lines = record + _runtime.record_lines(summary, tmp / "runtime")
+    files = _runtime.files(tmp / "runtime")
+    for path in built.values():
+        _loader.add_files(path, files, lines)
+    sizes = summary["sizes"]
+    print(f"quadfmu build: each FMU carries CPython {sys.version_info[0]}.{sys.version_info[1]}'s runtime "
+          f"(libpython {sizes['libpython'] / 1e6:.1f} MB stripped, {summary['modules']} standard-library "
+          f"modules in a {sizes['zip'] / 1e6:.1f} MB zip, {len(summary['extensions'])} extension modules; "
+          f"needs glibc >= {summary['glibc']})", file=sys.stderr)
 
 
 def default_cache_dir() -> Path:
@@ -265,20 +359,20 @@ def default_cache_dir() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "quadfmu" / "fmus"
 
 
-def ensure_built(cache_dir=None, pure: bool = False) -> dict[str, Path]:
-    """The FMUs for the current sources (with compiled models unless ``pure``), built once
-    per content hash."""
+def ensure_built(cache_dir=None, pure: bool = False, standalone: bool = False) -> dict[str, Path]:
+    """The FMUs for the current sources (with compiled models unless ``pure``, with their own
+    Python runtime if ``standalone``), built once per content hash."""
     cache = Path(cache_dir) if cache_dir else default_cache_dir()
     if not pure:
-        _compile.ensure_compiled()          # first, so that the key says what the FMUs carry
-    target = cache / content_hash(pure)
+        _compile.ensure_compiled(package=package_name())   # first, so that the key says what the FMUs carry
+    target = cache / content_hash(pure, standalone)
     paths = {name: target / f"{name}.fmu" for name in SLAVES}
     if all(p.exists() for p in paths.values()):
         return paths
     cache.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix="partial_", dir=cache))
     try:
-        build_all(tmp, pure=pure)
+        build_all(tmp, pure=pure, standalone=standalone)
         target.mkdir(parents=True, exist_ok=True)
         for name, p in paths.items():
             os.replace(tmp / p.name, p)      # atomic per file: concurrent runs stay consistent
@@ -291,8 +385,8 @@ def use_compiled_models() -> str:
     """Make this process import the compiled models (compiling them once per content) when
     they can be had and no model module has been imported yet; ``QUADFMU_PURE=1`` keeps it on
     the pure-Python ones. Returns ``"compiled"`` or ``"pure"``, what the process now uses.
-    (An FMU that a Python master loads into its own process runs that process's quadfmu
-    modules: all Python FMUs of a process share one interpreter.)"""
+    (An FMU that a Python master loads into its own process runs the modules it carries,
+    under its build's package name: compiled where it carries them for this CPython.)"""
     if os.environ.get(_compile.PURE_ENV, "") != "1" and not _compile.imported_models():
         folder, _ = _compile.ensure_compiled()
         _compile.activate(folder)

@@ -11,8 +11,9 @@ from ``quadfmu.plant`` or ``quadfmu.controllers``) in ``make_model``:
   ``step`` method (a plant or source, whose ``t`` and ``h`` arguments, when it has them,
   get the communication point and step); Real inputs are continuous, Integer/Boolean
   inputs discrete (set by events);
-* ``OUTPUTS``: Real, read by name from what ``compute`` returns, or from the model's
-  attributes after ``step``.
+* ``OUTPUTS``: read by name from what ``compute`` returns, or from the model's
+  attributes after ``step``; Real outputs are continuous, Integer/Boolean outputs
+  discrete (a source of the controllers' discrete inputs, such as the flight sequence).
 
 Every description carries the unit in square brackets and the frame. A slave adds no
 equation: only ports, parameters, state and status.
@@ -51,7 +52,9 @@ variable and the model's internal state (integrators, latches, filters).
 from __future__ import annotations
 
 import inspect
+import json
 import math
+import os
 import traceback
 from operator import itemgetter
 from xml.etree.ElementTree import SubElement
@@ -65,6 +68,9 @@ from quadfmu.plant.validation import ParameterError
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _CAST = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+#: the start values of a configured copy of an FMU, under its resources/ (see
+#: QuadfmuSlave._packaged_start_values)
+START_FILE = "quadfmu-start.json"
 
 
 class QuadfmuSlave(Fmi2Slave):
@@ -92,8 +98,10 @@ class QuadfmuSlave(Fmi2Slave):
             var = Fmi2Variability.continuous if port.type == "Real" else Fmi2Variability.discrete
             self._declare(port, Fmi2Causality.input, var, None)
         for port in self.OUTPUTS:
-            self._declare(port, Fmi2Causality.output, Fmi2Variability.continuous, Fmi2Initial.calculated)
+            var = Fmi2Variability.continuous if port.type == "Real" else Fmi2Variability.discrete
+            self._declare(port, Fmi2Causality.output, var, Fmi2Initial.calculated)
         self._fixed_vrs = frozenset(self.vr[n] for port in self.PARAMETERS for n in port.names)
+        self._rebuild = False        # a parameter was set since the model was built
         self._checked = {(op, t): None for op in ("get", "set") for t in _TYPES}
         self._fast = {}              # (op, type) -> the read or write of the checked list
         self._initialized = False
@@ -114,6 +122,7 @@ class QuadfmuSlave(Fmi2Slave):
         self._lazy = bool(self.FEEDTHROUGH)
         self._stale = self._lazy
         self._fresh = False
+        self._start_error = self._packaged_start_values()
 
     # -- declaration -----------------------------------------------------
     def _declare(self, port, causality, variability, initial):
@@ -138,6 +147,27 @@ class QuadfmuSlave(Fmi2Slave):
 
     def _reader(self, port):
         return port.reader([self.vr[n] for n in port.names])
+
+    def _packaged_start_values(self):
+        """Apply the start values (parameters, inputs) of a configured copy of this FMU: the copy's
+        modelDescription gives them as start values and ``resources/START_FILE`` repeats
+        them as JSON ({name: value}), so that the FMU starts from its description's values
+        in every host (``quadfmu export-ssp`` writes such copies). Returns the message of a
+        bad file (reported at initialization) or None."""
+        path = os.path.join(self.resources, START_FILE) if self.resources else None
+        if path is None or not os.path.isfile(path):
+            return None
+        try:
+            with open(path, encoding="utf-8") as f:
+                values = json.load(f)
+            for name, value in values.items():
+                vr = self.vr.get(name)
+                if vr is None or vr >= self._out0:      # outputs are declared last
+                    return f"{START_FILE}: {name!r} is not a parameter or input of this FMU"
+                self._values[vr] = _CAST[self._types[vr]](value)
+        except (OSError, ValueError, TypeError, AttributeError) as exc:
+            return f"{START_FILE}: {exc}"
+        return None
 
     def _value_expr(self, port) -> str:
         """Python source that reads a port's model value from the value store ``v``."""
@@ -257,8 +287,11 @@ class QuadfmuSlave(Fmi2Slave):
         self._fast[key] = scope["put"]
 
     def _get(self, vrs, typ):
-        if self._stale and not self._initialized and self.model is not None:
-            self._refresh(None)          # initialization mode: outputs follow the inputs
+        if not self._initialized and self.model is not None:
+            if self._rebuild:            # initialization mode: outputs follow the parameters
+                self._initialize(report=False)
+            if self._stale and self.model is not None:
+                self._refresh(None)      # ... and the inputs
         v = self._values
         key = ("get", typ)
         if vrs == self._checked[key]:
@@ -277,6 +310,11 @@ class QuadfmuSlave(Fmi2Slave):
 
     def _set(self, vrs, values, typ):
         self._stale = self._lazy
+        if not self._initialized and self.model is not None and not self._fixed_vrs.isdisjoint(vrs):
+            # a parameter set in initialization mode, after the model was built from the
+            # parameters set before: the outputs read in initialization mode must follow it
+            # (a host may set parameters after fmi2EnterInitializationMode)
+            self._rebuild = True
         store = self._values
         key = ("set", typ)
         if vrs == self._checked[key]:
@@ -444,8 +482,17 @@ class QuadfmuSlave(Fmi2Slave):
 
     def _initialize(self, report: bool):
         self.error = None
+        self._rebuild = False
         self._stale = self._lazy
         self._fresh = False
+        if self._start_error is not None:
+            self.model = None
+            message = f"{self.instance_name}: {self._start_error}"
+            if report:
+                self.refuse(message)
+            else:
+                self.error = message
+            return
         try:
             self.model = self.make_model(self.parameters())
             self._call = self._bind_model()
