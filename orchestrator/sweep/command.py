@@ -147,6 +147,7 @@ def run(args: argparse.Namespace, resolver_factory: Callable[[argparse.Namespace
         print(f"quadfmu sweep: {e}", file=sys.stderr)
         return EXIT_NOT_EXECUTED
     except DaskLost as e:
+        out = args.out if args.out is not None else given_out
         where = f" in {out / 'runs.csv'}" if out is not None else ""
         print(f"quadfmu sweep: {e}; the rows so far are{where}, --resume continues", file=sys.stderr)
         return EXIT_NOT_EXECUTED
