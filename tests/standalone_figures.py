@@ -27,7 +27,7 @@ import zipfile
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-FOUR = ("QuadPlant", "QuadReference", "QuadPositionController", "QuadAttitudeController")
+FOUR = ("QuadPlant", "QuadReference", "QuadPositionController", "QuadAttitudeController")  # the first-step timings
 
 
 def sizes(fmu: Path) -> dict[str, int]:

@@ -208,15 +208,17 @@ def test_a_sweep_of_the_api_gives_the_rows_of_the_command_line(sweep_fmu_dir, tm
 
 
 def test_build_passes_its_options_to_the_builder(tmp_path, monkeypatch):
+    from quadfmu.fmus.loader.runtime import RuntimeUnavailable
     calls = []
-    old = types.ModuleType("quadfmu.fmus.build")
-    old.build_all = lambda out_dir, pure=False: calls.append((out_dir, pure)) or {"A": Path(out_dir) / "A.fmu"}
-    monkeypatch.setitem(sys.modules, "quadfmu.fmus.build", old)
-    assert quadfmu.build(tmp_path, pure=True) == {"A": tmp_path / "A.fmu"} and calls == [(tmp_path, True)]
-    with pytest.raises(ValueError, match="^standalone builds are not available in this version$"):
-        quadfmu.build(tmp_path, standalone=True)
-    new = types.ModuleType("quadfmu.fmus.build")
-    new.build_all = lambda out_dir, pure=False, standalone=False: calls.append((out_dir, pure, standalone)) or {}
-    monkeypatch.setitem(sys.modules, "quadfmu.fmus.build", new)
+    fake = types.ModuleType("quadfmu.fmus.build")
+    fake.build_all = lambda out_dir, pure=False, standalone=False: calls.append((out_dir, pure, standalone)) or {"A": Path(out_dir) / "A.fmu"}
+    monkeypatch.setitem(sys.modules, "quadfmu.fmus.build", fake)
+    assert quadfmu.build(tmp_path, pure=True) == {"A": tmp_path / "A.fmu"} and calls == [(tmp_path, True, False)]
     quadfmu.build(tmp_path, standalone=True)
     assert calls[-1] == (tmp_path, False, True)
+
+    def unavailable(out_dir, pure=False, standalone=False):
+        raise RuntimeUnavailable("no shared libpython next to this Python")
+    fake.build_all = unavailable
+    with pytest.raises(quadfmu.InputError, match="^quadfmu: no shared libpython next to this Python$"):
+        quadfmu.build(tmp_path, standalone=True)

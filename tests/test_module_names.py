@@ -24,8 +24,8 @@ from quadfmu.fmus import build
 
 ROOT = Path(__file__).resolve().parent.parent
 N_STEPS, H = 60, 0.01
-ORIGINAL = "        G = (b[0], b[1], self.g + b[2])\n"
-PATCHED = "        G = (b[0], b[1], 1.5 * self.g + b[2])\n"
+ORIGINAL = "        return (b[0], b[1], self.g + b[2])\n"
+PATCHED = "        return (b[0], b[1], 1.5 * self.g + b[2])\n"
 
 
 def _patched_build(tmp: Path, standalone: bool = False) -> tuple[Path, str]:
@@ -117,7 +117,7 @@ def test_two_builds_in_one_fmpy_process_each_run_their_own_code(two_plants):
 
 def _plan(fmus, path: Path, unzip: Path):
     from fmpy import read_model_description
-    lines = ["quadfmu-c-host-plan 1", f"step_size {H!r}", "start_time 0.0", f"stop_time {N_STEPS * H!r}",
+    lines = ["quadfmu-c-host-plan 2", f"step_size {H!r}", "start_time 0.0", f"stop_time {N_STEPS * H!r}",
              f"n_steps {N_STEPS}", "algorithm gauss-seidel"]
     for i, fmu in enumerate(fmus):
         md = read_model_description(str(fmu), validate=False)
@@ -127,7 +127,7 @@ def _plan(fmus, path: Path, unzip: Path):
             zf.extractall(d)
         lines.append(f"fmu {i} plant{i} {md.coSimulation.modelIdentifier} {md.guid} {d}")
         lines.append(f"param {i} B {vr['ground']} 0")
-        lines.append(f"record {i} {vr['p_z']} plant{i}.p_z")
+        lines.append(f"record {i} R {vr['p_z']} plant{i}.p_z")
     order = " ".join(str(i) for i in range(len(fmus)))
     lines += [f"order {order}", f"init_order {order}"]
     path.write_text("\n".join(lines) + "\n")

@@ -4,13 +4,14 @@ Every Python installation of this machine is hidden from the host process (a mou
 namespace, see tests/hidden_python.py) and its ``PYTHON*`` variables point at a folder
 whose ``math``, ``encodings`` and ``quadfmu`` modules raise when imported: the checkers
 (FMUComplianceChecker, fmusim) run every standalone FMU with 0 errors and exit 0, and the C
-host flies the lemniscate with the four FMUs in one process, bit for bit as fmpy flies the
+host flies the lemniscate with the five FMUs in one process, bit for bit as fmpy flies the
 same FMUs. The same FMUs without their bundled runtime, with a damaged one, or on a host
 whose glibc is older than the one they need, fail at fmi2Instantiate with one log message
 naming the file and what to do, and the host goes on.
 """
 from __future__ import annotations
 
+import io
 import os
 import re
 import shutil
@@ -32,7 +33,7 @@ from tests.test_c_host import _compile, _load_csv, LEMNISCATE
 pytestmark = pytest.mark.interop
 
 TOOLS = Path(os.environ.get("QUADFMU_TOOLS", Path(__file__).resolve().parents[2] / "shared" / "tools"))
-FOUR = ("QuadPlant", "QuadReference", "QuadPositionController", "QuadAttitudeController")
+FLIGHT = ("QuadPlant", "QuadReference", "QuadPositionController", "QuadAttitudeController", "QuadSequencer")
 
 
 @pytest.fixture(scope="module")
@@ -120,9 +121,10 @@ def test_the_checkers_run_every_standalone_fmu_with_no_python_on_the_machine(nam
 @pytest.mark.slow
 def test_the_c_host_flies_the_lemniscate_with_no_python_on_the_machine_as_fmpy_does(namespace, standalone_fmus,
                                                                                    host, poison, tmp_path):
-    """The four standalone FMUs in one C process share the first one's interpreter (LD_DEBUG
-    shows one libpython, the bundled one) and give fmpy's numbers bit for bit."""
-    four = {n: standalone_fmus[n] for n in FOUR}
+    """The lemniscate's five standalone FMUs (the sequencer included) in one C process share the
+    first one's interpreter (LD_DEBUG shows one libpython, the bundled one) and give fmpy's
+    numbers bit for bit."""
+    four = {n: standalone_fmus[n] for n in FLIGHT}
     ref = run_scenario(LEMNISCATE, resolver=four, algorithm="gauss-seidel", plots=False)
     assert ref.status == "completed", ref.message
     names = write_plan(LEMNISCATE, four, "gauss-seidel", tmp_path / "plan.txt", tmp_path / "unzip")
@@ -206,10 +208,17 @@ def test_export_ssp_standalone_puts_the_standalone_fmus_in_the_archive(standalon
     assert cli.main(["export-ssp", str(LEMNISCATE), "--standalone", "--out", str(out)]) == 0
     with zipfile.ZipFile(out) as zf:
         fmus = [n for n in zf.namelist() if n.startswith("resources/") and n.endswith(".fmu")]
-        assert len(fmus) == 4, fmus
-        built = {p.read_bytes() for p in standalone_fmus.values()}
+        assert len(fmus) == len(FLIGHT), fmus
         for n in fmus:
-            assert zf.read(n) in built, n                  # the very standalone FMUs, runtime included
+            # the archive's copy of each FMU (its start values set to the scenario's) carries
+            # the standalone build's runtime, file for file
+            model = Path(n).stem.split("_", 1)[0]
+            with zipfile.ZipFile(io.BytesIO(zf.read(n))) as inner, \
+                    zipfile.ZipFile(standalone_fmus[model]) as built:
+                rt = [m for m in built.namelist() if f"/{runtime.FOLDER}/" in m and not m.endswith("/")]
+                assert rt, model
+                for m in rt:
+                    assert inner.read(m) == built.read(m), (n, m)
 
 
 def test_a_preloaded_libpython_is_started_isolated_with_the_runtime_or_named_if_another_version(
