@@ -67,13 +67,11 @@ def _builder():
 def built_fmus(standalone: bool = False) -> dict[str, Path]:
     """Model name -> .fmu path of the quadfmu FMUs, built once per content (cached under
     ``QUADFMU_CACHE`` or ``~/.cache/quadfmu/fmus``), with their own Python runtime if
-    ``standalone``. The FMUs run the models they carry (under their build's package name);
-    this process's own model modules, for what it runs in-process, are the compiled ones
-    when present."""
+    ``standalone``. The FMUs run the models they carry (under their build's package name,
+    compiled where a C compiler was), so this process needs no models of its own for them:
+    :func:`slave_classes` compiles those for in-process runs."""
     b = _builder()
-    fmus = _standalone_build(lambda: b.ensure_built(standalone=True)) if standalone else b.ensure_built()
-    b.use_compiled_models()
-    return fmus
+    return _standalone_build(lambda: b.ensure_built(standalone=True)) if standalone else b.ensure_built()
 
 
 def _standalone_build(build):
