@@ -107,12 +107,12 @@ def _bundle_path(module: str, path: Path) -> str:
     return "/".join(parts[:-1] + [parts[-1] + ".py"])
 
 
-def _imports(path: Path, module: str, is_package: bool) -> set[str]:
+def imported_modules(path: Path, module: str, is_package: bool) -> set[str]:
     """Absolute names of every module an ``import`` or ``from ... import`` in the file may
     load (anywhere in it, functions included); for ``from m import x`` both m and m.x."""
     out: set[str] = set()
     package = module if is_package else module.rpartition(".")[0]
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+    for node in ast.walk(ast.parse(path.read_bytes(), str(path))):
         if isinstance(node, ast.Import):
             out.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
@@ -121,7 +121,7 @@ def _imports(path: Path, module: str, is_package: bool) -> set[str]:
                 base = base[:len(base) - (node.level - 1)]
                 name = ".".join(base + ([node.module] if node.module else []))
             else:
-                name = node.module
+                name = node.module or ""
             out.add(name)
             out.update(f"{name}.{a.name}" for a in node.names)
     return out
@@ -133,7 +133,7 @@ def runtime_modules() -> dict[str, Path]:
     todo = []
     for script in SLAVES.values():
         path = _HERE / script
-        for dep in _imports(path, Path(script).stem, False):
+        for dep in imported_modules(path, Path(script).stem, False):
             f = _module_file(dep)
             if f is not None:
                 todo.append((dep, f))
@@ -149,7 +149,7 @@ def runtime_modules() -> dict[str, Path]:
             f = _module_file(pkg)
             if f is not None and pkg not in found:
                 todo.append((pkg, f))
-        for dep in _imports(path, name, path.name == "__init__.py"):
+        for dep in imported_modules(path, name, path.name == "__init__.py"):
             f = _module_file(dep)
             if f is not None and dep not in found:
                 todo.append((dep, f))

@@ -271,8 +271,9 @@ def test_cli_resolves_model_names_through_the_builder(tmp_path, fx_fmus, fx_clas
     monkeypatch.setitem(sys.modules, "quadfmu.fmus.build", fake_build_module(fx_fmus, fx_classes, calls))
     write(tmp_path)
     assert cli.main(["run", str(tmp_path / "chain.toml"), "--out", str(tmp_path / "a"), "--no-plots"]) == 0
-    # the FMUs run in this process: with its models, the compiled ones when present
-    assert calls == ["ensure_built", "use_compiled_models"]
+    # the FMUs run the models they carry (their build's package): this process asks for no
+    # models of its own, so a first run compiles only what the FMUs carry
+    assert calls == ["ensure_built"]
     assert cli.main(["run", str(tmp_path / "chain.toml"), "--out", str(tmp_path / "b"), "--no-plots",
                      "--in-process"]) == 0
     assert calls[-2:] == ["use_compiled_models", "slave_classes"]

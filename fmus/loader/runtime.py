@@ -87,25 +87,13 @@ def plan() -> tuple[bool, str]:
 # ------------------------------------------------------------------ which stdlib modules
 
 def _imported_names(path: Path, module: str, is_package: bool) -> set[str]:
-    out: set[str] = set()
-    package = module if is_package else module.rpartition(".")[0]
+    """The modules an import in the file may load (the builder's reading of imports); a file
+    this Python cannot parse (a test's sample of another version's syntax) names none."""
+    from quadfmu.fmus.build import imported_modules
     try:
-        tree = ast.parse(path.read_bytes(), str(path))
+        return imported_modules(path, module, is_package)
     except SyntaxError:
-        return out
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            out.update(a.name for a in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")
-                base = base[:len(base) - (node.level - 1)]
-                name = ".".join(base + ([node.module] if node.module else []))
-            else:
-                name = node.module or ""
-            out.add(name)
-            out.update(f"{name}.{a.name}" for a in node.names)
-    return out
+        return set()
 
 
 _PROBE = r"""
