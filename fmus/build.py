@@ -162,8 +162,8 @@ def _sources() -> list[tuple[str, Path]]:
     return sorted((_bundle_path(name, path), path) for name, path in runtime_modules().items())
 
 
-def module_key() -> str:
-    """A key of the code that runs inside the FMUs: the runtime modules and slave scripts."""
+def _code_digest() -> str:
+    """The SHA-256 of the code that runs inside the FMUs: the runtime modules and slave scripts."""
     h = hashlib.sha256()
     for rel, path in _sources():
         h.update(rel.encode())
@@ -171,7 +171,12 @@ def module_key() -> str:
     for slave in SLAVES.values():
         h.update(slave.encode())
         h.update((_HERE / slave).read_bytes())
-    return h.hexdigest()[:12]
+    return h.hexdigest()
+
+
+def module_key() -> str:
+    """A key of the code that runs inside the FMUs: the runtime modules and slave scripts."""
+    return _code_digest()[:12]
 
 
 def package_name() -> str:
@@ -208,12 +213,7 @@ def content_hash(pure: bool = False, standalone: bool = False) -> str:
     import pythonfmu
     h = hashlib.sha256()
     h.update(f"pythonfmu {pythonfmu.__version__}; python {sys.version_info[:2]}".encode())
-    for rel, path in _sources():
-        h.update(rel.encode())
-        h.update(path.read_bytes())
-    for slave in SLAVES.values():
-        h.update(slave.encode())
-        h.update((_HERE / slave).read_bytes())
+    h.update(_code_digest().encode())
     with_loader, _ = _loader_plan()
     if with_loader:
         h.update(_loader.SOURCE.read_bytes())
