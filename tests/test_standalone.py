@@ -28,7 +28,7 @@ from quadfmu.orchestrator import run_scenario
 from tests import hidden_python
 from tests.c_host.c_host_plan import write_plan
 from tests.conftest import require_tool
-from tests.test_c_host import _compile, _load_csv, LEMNISCATE
+from tests.test_c_host import LEMNISCATE, _load_csv, host, probe  # noqa: F401 (fixtures)
 
 pytestmark = pytest.mark.interop
 
@@ -60,16 +60,6 @@ def poison(tmp_path_factory):
         (d / name).write_text("raise ImportError('imported from the host environment')\n")
     (d / "lib").mkdir(exist_ok=True)
     return d
-
-
-@pytest.fixture(scope="module")
-def host(tmp_path_factory):
-    return _compile(tmp_path_factory, "fmi_host.c", "fmi_host")
-
-
-@pytest.fixture(scope="module")
-def probe(tmp_path_factory):
-    return _compile(tmp_path_factory, "fmi_probe.c", "fmi_probe")
 
 
 def _tool(name):
