@@ -486,31 +486,25 @@ class QuadfmuSlave(Fmi2Slave):
         self._stale = self._lazy
         self._fresh = False
         if self._start_error is not None:
-            self.model = None
-            message = f"{self.instance_name}: {self._start_error}"
-            if report:
-                self.refuse(message)
-            else:
-                self.error = message
+            self._not_initialized(f"{self.instance_name}: {self._start_error}", report)
             return
         try:
             self.model = self.make_model(self.parameters())
             self._call = self._bind_model()
             self.start()
         except ParameterError as exc:
-            self.model = None
-            message = f"{self.instance_name}: invalid parameter {self._fmu_names(exc.name)}: {exc.reason}"
-            if report:
-                self.refuse(message)
-            else:
-                self.error = message
+            self._not_initialized(f"{self.instance_name}: invalid parameter "
+                                  f"{self._fmu_names(exc.name)}: {exc.reason}", report)
         except Exception as exc:   # never let an exception reach the host
-            self.model = None
-            message = f"{self.instance_name}: initialization failed: {exc!r}"
-            if report:
-                self.refuse(message)
-            else:
-                self.error = message
+            self._not_initialized(f"{self.instance_name}: initialization failed: {exc!r}", report)
+
+    def _not_initialized(self, message: str, report: bool) -> None:
+        """No model: ``message`` is refused now (``report``) or kept for the next doStep."""
+        self.model = None
+        if report:
+            self.refuse(message)
+        else:
+            self.error = message
 
     def do_step(self, current_time, step_size):
         if self.error is not None:
