@@ -1,5 +1,5 @@
-"""The engine's command-line pieces: ``run`` and ``list`` for any FMUs, and the dispatch that
-turns a command's outcome into an exit code.
+"""The engine's command-line pieces: the options of ``run``, its bad-input line and ``list``
+for any FMUs, and the dispatch that turns a command's outcome into an exit code.
 
 The pieces know no FMU: an application (``quadfmu.cli``) gives them where its scenarios
 live and how model names resolve (to .fmu files, or to slave classes for in-process runs).
@@ -22,7 +22,7 @@ from .schema import ScenarioError
 
 __all__ = ["Command", "UsageError", "LazyModels", "fmu_dir_models", "find_scenarios",
            "resolve_scenario_path", "add_model_options", "model_resolver", "configure_run",
-           "run_command", "bad_input_line", "list_command", "dispatch", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT"]
+           "bad_input_line", "list_command", "dispatch", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -116,25 +116,6 @@ def configure_run(p: argparse.ArgumentParser) -> None:
     p.add_argument("--variant", action="append", default=None, metavar="NAME",
                    help="run only this variant (repeatable)")
     p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
-
-
-def run_command(args: argparse.Namespace, resolver: Mapping[str, Any], scenarios=None) -> int:
-    """``run``: run a scenario, print its summary, write its results."""
-    from . import outputs
-    from .master import run_scenario
-    from .reader import load_scenario
-
-    scenario = load_scenario(resolve_scenario_path(args.scenario, scenarios))
-    out_dir = args.out if args.out is not None else Path("out") / scenario.name
-    result = run_scenario(scenario, resolver=resolver, out_dir=out_dir, algorithm=args.algorithm,
-                          in_process=args.in_process, variants=args.variant,
-                          plots=not args.no_plots)
-    print(outputs.format_summary(scenario, result))
-    print(f"results in {out_dir}")
-    if result.bad_input:
-        print(bad_input_line(scenario, result), file=sys.stderr)
-        return EXIT_BAD_INPUT
-    return EXIT_OK if result.passed else EXIT_FAILED
 
 
 def bad_input_line(scenario, result) -> str | None:

@@ -37,11 +37,6 @@ def scale(k: float, a: Vec3) -> Vec3:
     return (k * a[0], k * a[1], k * a[2])
 
 
-def axpy(k: float, a: Vec3, b: Vec3) -> Vec3:
-    """``k a + b``."""
-    return (k * a[0] + b[0], k * a[1] + b[1], k * a[2] + b[2])
-
-
 def dot(a: Vec3, b: Vec3) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
@@ -143,12 +138,6 @@ def q_axis_angle(axis: Vec3, angle: float) -> Quat:
 def q_yaw(psi: float) -> Quat:
     """``q_psi`` of eq. (38)."""
     return (0.0, 0.0, math.sin(0.5 * psi), math.cos(0.5 * psi))
-
-
-def yaw_of(q: Quat) -> float:
-    """Z-Y-X yaw angle of ``R(q)`` (eq. (3)), in rad."""
-    x, y, z, w = q
-    return math.atan2(2.0 * (x * y + w * z), w * w + x * x - y * y - z * z)
 
 
 def euler_zyx(q: Quat) -> Vec3:
