@@ -1,7 +1,7 @@
 """Running a scenario's system on three independent co-simulation engines.
 
 * libcosim (Open Simulation Platform, C++), through libcosimpy;
-* Ecos (C++), through ecospy (needs Debian's ``libtbb12``);
+* Ecos (C++), through ecospy (its ``libtbb.so.12`` comes from the ``tbb`` wheel, :mod:`.native`);
 * the FMU Container of fmu-manipulation-toolbox (a C runtime that assembles FMUs into
   one FMU, run here through fmpy), in its Jacobi mode and in its sequential mode, which
   steps the embedded FMUs one after another in the listed order (Gauss-Seidel).
@@ -338,6 +338,8 @@ def run_ecos(spec: SystemSpec, ssp: str | Path | None = None, algorithm: str = "
 
 
 def _run_ecos(spec: SystemSpec, ssp: str | Path | None) -> EngineRun:
+    from .native import preload_tbb
+    preload_tbb()
     from ecospy.EcosSimulation import EcosSimulation
     from ecospy.EcosSimulationStructure import EcosSimulationStructure
     from ecospy.lib import EcosLib
@@ -561,7 +563,8 @@ ENGINE_ALGORITHMS = {"libcosim": ("jacobi",), "ecos": ("jacobi",), "container": 
 #: how to install an engine that is missing (they come with quadfmu's test extras)
 ENGINE_INSTALL = {
     "libcosim": "pip install 'quadfmu[test]' (or: pip install libcosimpy)",
-    "ecos": "pip install 'quadfmu[test]' (or: pip install ecospy) and apt-get install libtbb12",
+    "ecos": "pip install 'quadfmu[test]' (or: pip install ecospy tbb)",
+    "container": "pip install 'quadfmu[check]' (or: pip install fmu-manipulation-toolbox)",
 }
 
 
@@ -573,6 +576,8 @@ def engine_available(engine: str) -> tuple[bool, str]:
             from libcosimpy._internal import libcosimc
             libcosimc()
         elif engine == "ecos":
+            from .native import preload_tbb
+            preload_tbb()
             import ecospy.EcosSimulation  # noqa: F401
         elif engine == "container":
             import fmu_manipulation_toolbox.assembly  # noqa: F401

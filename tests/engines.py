@@ -1,7 +1,8 @@
 """The independent co-simulation engines of the agreement tests (libcosim, Ecos, the FMU
-Container of fmu-manipulation-toolbox) are pinned
-test dependencies: a test that needs one fails when it does not load, naming the install
-command. Setting QUADFMU_ALLOW_MISSING_ENGINES=1 turns that failure into a skip."""
+Container of fmu-manipulation-toolbox) are test dependencies, native libraries included
+(Ecos's libtbb.so.12 comes from the tbb wheel): a test that needs one fails when it does not
+load, naming the install command. Setting QUADFMU_ALLOW_MISSING_ENGINES=1 turns that failure
+into a skip."""
 from __future__ import annotations
 
 import os
@@ -12,8 +13,8 @@ from quadfmu.interop import masters
 
 OPT_OUT = "QUADFMU_ALLOW_MISSING_ENGINES"
 INSTALL = {"libcosim": "pip install '.[test]'",
-           "ecos": "pip install '.[test]' && apt-get install libtbb12",
-           "container": "pip install ."}
+           "ecos": "pip install '.[test]'",
+           "container": "pip install '.[test]'"}
 
 
 def require(engine: str) -> None:

@@ -183,10 +183,10 @@ def test_an_engine_that_does_not_load_fails_its_tests_unless_opted_out(monkeypat
     monkeypatch.setattr(masters, "engine_available",
                         lambda engine: (False, "OSError: libtbb.so.12: cannot open shared object file"))
     monkeypatch.delenv(engines.OPT_OUT, raising=False)
-    with pytest.raises(pytest.fail.Exception, match=r"apt-get install libtbb12"):
-        engines.require("ecos")
-    with pytest.raises(pytest.fail.Exception, match=r"pip install '\.\[test\]'"):
-        engines.require("libcosim")
+    for engine in ("ecos", "libcosim", "container"):
+        with pytest.raises(pytest.fail.Exception, match=r"Install it: pip install '\.\[test\]';") as e:
+            engines.require(engine)
+        assert "apt-get" not in str(e.value)
     monkeypatch.setenv(engines.OPT_OUT, "1")
     with pytest.raises(pytest.skip.Exception):
         engines.require("ecos")
