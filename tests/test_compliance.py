@@ -9,6 +9,8 @@ well-made FMU of the same size passes them all.
 from __future__ import annotations
 
 import json
+import os
+import subprocess
 import sys
 import zipfile
 from pathlib import Path
@@ -175,9 +177,9 @@ def test_a_check_whose_tool_is_missing_is_skipped_with_the_install_command(fixtu
     monkeypatch.setitem(sys.modules, "fmu_manipulation_toolbox", None)
     res = {r.check: r for r in check.run_checks({"QfxGood": fixtures["QfxGood"]}, ["fuzz", "fmutool-check"],
                                                  n_steps=20, fuzz_examples=5)}
-    assert res["fuzz"].status == "skip" and "pip install hypothesis" in res["fuzz"].detail, res["fuzz"].detail
+    assert res["fuzz"].status == "skip" and "pip install 'quadfmu[check]'" in res["fuzz"].detail, res["fuzz"].detail
     assert res["fmutool-check"].status == "skip", res["fmutool-check"].detail
-    assert "pip install 'fmu-manipulation-toolbox==2.0'" in res["fmutool-check"].detail
+    assert "pip install 'quadfmu[check]'" in res["fmutool-check"].detail
 
 
 def test_a_crash_at_exit_after_a_passing_check_is_a_failure(tmp_path, monkeypatch):
@@ -222,3 +224,29 @@ def test_cli_exits_0_when_every_check_passes(fixtures, capsys):
     code, out = _cli(["check", str(fixtures["QfxGood"]), "--checks", "lifecycle,state,reset",
                       "--steps", "50"], capsys)
     assert code == 0, out
+
+
+def test_cli_names_the_check_extra_when_a_tool_is_missing(fixtures, tmp_path):
+    """`pip install .` brings neither hypothesis nor fmu-manipulation-toolbox: quadfmu check
+    (as a user runs it, in a process of its own) then says in one line what to install,
+    exit code 2, before any check runs; a list of checks that needs neither still runs."""
+    hidden = tmp_path / "hidden"
+    for module in ("hypothesis", "fmu_manipulation_toolbox"):
+        (hidden / module).mkdir(parents=True)
+        (hidden / module / "__init__.py").write_text("raise ImportError('hidden for this test')\n")
+    env = dict(os.environ, PYTHONPATH=str(hidden))
+    fmu = str(fixtures["QfxGood"])
+    p = subprocess.run([sys.executable, "-m", "quadfmu", "check", fmu], env=env, capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert p.stdout == "" and len(p.stderr.splitlines()) == 1, p.stderr
+    assert p.stderr.startswith("quadfmu: fmutool-check needs fmu-manipulation-toolbox, fuzz needs hypothesis "
+                               "(not installed): pip install 'quadfmu[check]', or leave them out with --checks "
+                               "fmpy-validate,lifecycle,"), p.stderr
+    p = subprocess.run([sys.executable, "-m", "quadfmu", "check", fmu, "--checks", "fuzz,lifecycle"], env=env,
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and p.stderr == ("quadfmu: fuzz needs hypothesis (not installed): pip install "
+                                              "'quadfmu[check]', or leave it out with --checks lifecycle\n"), p.stderr
+    p = subprocess.run([sys.executable, "-m", "quadfmu", "check", fmu, "--checks", "lifecycle", "--steps", "20"],
+                       env=env, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0 and "1 passed, 0 failed, 0 skipped" in p.stdout, p.stdout + p.stderr

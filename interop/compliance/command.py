@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 from pathlib import Path
 from typing import Sequence
@@ -12,6 +13,23 @@ from .config import ALL_CHECKS, CHECKS, DEFAULT_FUZZ_EXAMPLES, DEFAULT_STEPS, EX
 from .stimuli import stimuli_for_scenario
 from .suite import format_results, run_checks
 
+#: check -> (the module it imports, the distribution that brings it): the check extra
+TOOLS = {"fmutool-check": ("fmu_manipulation_toolbox", "fmu-manipulation-toolbox"),
+         "fuzz": ("hypothesis", "hypothesis")}
+INSTALL_TOOLS = "pip install 'quadfmu[check]'"
+
+
+def missing_tools(checks: Sequence[str]) -> dict[str, str]:
+    """Check -> distribution, for each of ``checks`` whose tool does not import here."""
+    missing = {}
+    for c in checks:
+        if c in TOOLS:
+            module, distribution = TOOLS[c]
+            try:
+                importlib.import_module(module)
+            except ImportError:
+                missing[c] = distribution
+    return missing
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -64,6 +82,12 @@ def command(args: argparse.Namespace, fmus, scenarios=None) -> int:
         raise UsageError(f"unknown check(s) {', '.join(bad)} (known: {', '.join(ALL_CHECKS)})")
     if args.steps < 2:
         raise UsageError("--steps must be at least 2")
+    missing = missing_tools(checks)
+    if missing:
+        needs = ", ".join(f"{c} needs {d}" for c, d in missing.items())
+        others = ",".join(c for c in checks if c not in missing) or "lifecycle"
+        raise UsageError(f"{needs} (not installed): {INSTALL_TOOLS}, or leave "
+                         f"{'it' if len(missing) == 1 else 'them'} out with --checks {others}")
     paths = _resolve_fmus(args.fmus, fmus)
     stimuli = stimuli_for_scenario(paths, resolve_scenario_path(args.scenario, scenarios), args.variant,
                                    args.steps, fmus) if args.scenario else {}

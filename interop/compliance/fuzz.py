@@ -165,7 +165,8 @@ def check_fuzz(r: Runner, opts: dict) -> str:
     try:
         from hypothesis import HealthCheck, Phase, given, settings
     except ImportError:
-        raise Skip("the fuzz check needs hypothesis, which is not installed: pip install hypothesis") from None
+        raise Skip("the fuzz check needs hypothesis, which is not installed: pip install 'quadfmu[check]' "
+                   "(or: pip install hypothesis)") from None
 
     lib = r.load()
     n = int(opts.get("fuzz_examples", DEFAULT_FUZZ_EXAMPLES))

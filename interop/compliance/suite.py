@@ -25,8 +25,8 @@ def _run_fmutool(fmu: str) -> tuple[str, str]:
     try:
         import fmu_manipulation_toolbox  # noqa: F401
     except ImportError:
-        return "skip", ("fmu-manipulation-toolbox is not installed: pip install "
-                        "'fmu-manipulation-toolbox==2.0'")
+        return "skip", ("fmu-manipulation-toolbox is not installed: pip install 'quadfmu[check]' "
+                        "(or: pip install fmu-manipulation-toolbox)")
     code = ("import sys; from fmu_manipulation_toolbox.cli.fmutool import fmutool; "
             "sys.argv = ['fmutool'] + sys.argv[1:]; fmutool()")
     p = subprocess.run([sys.executable, "-c", code, "-input", fmu, "-check"], capture_output=True,
