@@ -167,6 +167,15 @@ def test_draws_follow_their_distributions():
     assert set(x["a.c"]) == {"p", "q", "r"} and all(abs(c - 4000 / 3) < 150 for c in counts.values())
 
 
+def test_a_loguniform_axis_over_a_negative_range_draws_negative_values_uniform_in_log():
+    """loguniform(lo, hi) with lo < hi < 0: every draw in [lo, hi], and log10(-x) uniform
+    between log10(-hi) and log10(-lo) (its mean within 4 standard errors)."""
+    x = np.array(parse_cli_design(sample=["a.l=loguniform(-0.1, -0.001)"], samples=4000, seed=3).draws()["a.l"])
+    assert x.max() < 0 and x.min() >= -0.1 and x.max() <= -0.001
+    lg = np.log10(-x)
+    assert abs(lg.mean() + 2) < 4 * (2 / math.sqrt(12)) / math.sqrt(4000)
+
+
 def test_grid_by_samples_crosses_every_grid_point_with_the_same_draws():
     d = parse_cli_design(grid=["a.m=[1,2,3]", "a.k=[true,false]"], sample=["a.b=uniform(0, 1)"],
                          samples=4, seed=5, tie=["c.m=a.m"])

@@ -246,7 +246,10 @@ def _draw(axis: Axis, seed: int, n: int) -> list[Any]:
     if axis.dist == "loguniform":
         lo, hi = axis.args
         sign = 1.0 if lo > 0 else -1.0
-        u = rng.uniform(math.log(abs(lo)), math.log(abs(hi)), n)
+        # uniform in log |x| between the smaller and the larger magnitude (over a negative
+        # range |hi| < |lo|)
+        a, b = sorted((math.log(abs(lo)), math.log(abs(hi))))
+        u = rng.uniform(a, b, n)
         return [sign * float(math.exp(x)) for x in u]
     if axis.dist == "choice":
         idx = rng.integers(0, len(axis.args), n)
