@@ -5,9 +5,10 @@ Python prefix (pyenv's root, this interpreter's base and virtual environment,
 ``/usr/lib/python3*``, ``/usr/local``) and an empty file over every Python executable and
 shared libpython (``/usr/bin/python3*``, ``/usr/lib/<multiarch>/libpython3*``), and the
 command gets ``PYTHONHOME``, ``PYTHONPATH`` and other ``PYTHON*`` variables that point at
-nonsense (or, given ``poison``, at a folder whose modules must never be imported). The
-command first checks that the building Python's libpython is gone; if it is still there it
-exits 97.
+nonsense (or, given ``poison``, at a folder whose modules must never be imported). A prefix
+that is the system's own (``/usr`` for Debian's ``/usr/bin/python3``, or ``/``) is never
+hidden whole, only its Python parts above. The command first checks that the building
+Python's libpython is gone; if it is still there it exits 97.
 """
 from __future__ import annotations
 
@@ -18,22 +19,31 @@ import shlex
 import shutil
 import subprocess
 import sys
+import sysconfig
 import tempfile
 from pathlib import Path
 
 HIDDEN_CHECK_FAILED = 97
 
 
-def _pyenv_root() -> str | None:
-    parts = Path(sys.base_prefix).parts
+#: prefixes that hold the system itself (the shell, the C library): never hidden whole
+SYSTEM_PREFIXES = ("/", "/usr")
+
+
+def _pyenv_root(base_prefix: str) -> str | None:
+    parts = Path(base_prefix).parts
     if ".pyenv" in parts:
         return str(Path(*parts[:parts.index(".pyenv") + 1]))
     return None
 
 
-def prefixes() -> tuple[list[str], list[str]]:
-    """(folders, files) to hide."""
-    dirs = [d for d in (_pyenv_root(), sys.base_prefix, sys.prefix, "/usr/local") if d]
+def prefixes(base_prefix: str | None = None, prefix: str | None = None) -> tuple[list[str], list[str]]:
+    """(folders, files) to hide, for the Python whose prefixes these are (this one's by
+    default). A system prefix is left out: its Python lives in the globs below."""
+    base_prefix = sys.base_prefix if base_prefix is None else base_prefix
+    prefix = sys.prefix if prefix is None else prefix
+    dirs = [d for d in (_pyenv_root(base_prefix), base_prefix, prefix, "/usr/local")
+            if d and os.path.realpath(d) not in SYSTEM_PREFIXES]
     dirs += glob.glob("/usr/lib/python3*")
     files = glob.glob("/usr/bin/python3*") + glob.glob("/usr/lib/*/libpython3*") + glob.glob("/usr/lib/libpython3*")
     seen, out = set(), []
@@ -44,6 +54,15 @@ def prefixes() -> tuple[list[str], list[str]]:
             out.append(d)
     targets = sorted({os.path.realpath(f) for f in files if os.path.isfile(f)})
     return out, [f for f in targets if not any(f.startswith(d + "/") for d in out)]
+
+
+def libpython() -> str:
+    """This interpreter's shared libpython (``LIBDIR/INSTSONAME``: pyenv's ``<prefix>/lib``,
+    Debian's ``/usr/lib/<multiarch>``), or "" for a Python built without one."""
+    libdir, soname = sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("INSTSONAME")
+    if libdir and soname and Path(libdir, soname).is_file() and ".so" in soname:
+        return str(Path(libdir, soname))
+    return next((str(p) for p in Path(sys.base_prefix, "lib").glob("libpython3*.so*")), "")
 
 
 def available() -> str | None:
@@ -86,7 +105,7 @@ def command(cmd: list[str]) -> list[str]:
     """``cmd`` wrapped so that it runs with every Python of the machine hidden."""
     dirs, files = prefixes()
     empty_dir, empty_file = _empty()
-    lib = next((str(p) for p in Path(sys.base_prefix, "lib").glob("libpython3*.so*")), "")
+    lib = libpython()
     script = ["set -e", "mount --make-rprivate / 2>/dev/null || true"]
     script += [f"mount --bind {shlex.quote(str(empty_dir))} {shlex.quote(d)}" for d in dirs]
     script += [f"mount --bind {shlex.quote(str(empty_file))} {shlex.quote(f)}" for f in files]
