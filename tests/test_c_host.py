@@ -302,7 +302,13 @@ def test_host_env_preload_settings_start_this_python(tmp_path):
 TOOLS = Path(os.environ.get("QUADFMU_TOOLS", ROOT.parent / "shared" / "tools"))
 
 
+#: the Debian packages a checker links against (FMUComplianceChecker is static)
+TOOL_LIBRARIES = {"fmusim": "apt-get install libxml2 libminizip1 libsundials-cvode6"}
+
+
 def _tool(name):
+    """The checker's path; the calling test is skipped, in one line, when it is absent or
+    cannot start (a shared library missing)."""
     exe = TOOLS / name
     if not exe.is_file():
         pytest.skip(f"{name} is not in {TOOLS}: build FMUComplianceChecker and Reference-FMUs' fmusim "
@@ -310,7 +316,9 @@ def _tool(name):
     p = subprocess.run([str(exe), "-h"] if name == "fmuCheck.linux64" else [str(exe), "--help"], env=CLEAN,
                        capture_output=True, text=True)
     if "error while loading shared libraries" in p.stderr:
-        pytest.skip(f"{name} cannot start here: {p.stderr.strip().splitlines()[-1]}")
+        hint = TOOL_LIBRARIES.get(name, "")
+        pytest.skip(f"{name} cannot start here: {p.stderr.strip().splitlines()[-1]}"
+                    + (f" (install: {hint})" if hint else ""))
     return exe
 
 

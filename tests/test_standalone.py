@@ -12,7 +12,6 @@ naming the file and what to do, and the host goes on.
 from __future__ import annotations
 
 import io
-import os
 import re
 import shutil
 import subprocess
@@ -28,11 +27,10 @@ from quadfmu.orchestrator import run_scenario
 from tests import hidden_python
 from tests.c_host.c_host_plan import write_plan
 from tests.conftest import require_tool
-from tests.test_c_host import LEMNISCATE, _load_csv, host, probe  # noqa: F401 (fixtures)
+from tests.test_c_host import LEMNISCATE, _load_csv, _tool, host, probe  # noqa: F401 (fixtures)
 
 pytestmark = pytest.mark.interop
 
-TOOLS = Path(os.environ.get("QUADFMU_TOOLS", Path(__file__).resolve().parents[2] / "shared" / "tools"))
 FLIGHT = ("QuadPlant", "QuadReference", "QuadPositionController", "QuadAttitudeController", "QuadSequencer")
 
 
@@ -62,11 +60,6 @@ def poison(tmp_path_factory):
     return d
 
 
-def _tool(name):
-    exe = TOOLS / name
-    if not exe.is_file():
-        pytest.skip(f"{exe} is absent (the shared FMI checkers)")
-    return exe
 
 
 def test_a_standalone_fmu_carries_its_runtime_and_the_normal_build_does_not(standalone_fmus, quad_fmus):
