@@ -85,14 +85,18 @@ def test_set_is_the_scenario_file_saying_it(tmp_path, capsys):
     changed = tmp_path / "heavier.toml"
     changed.write_text(f'extends = "{SCENARIOS / "waypoints.toml"}"\n'
                        '[fmus.plant]\nparameters = {m = 0.57}\n')
-    assert cli.main(["run", str(changed), "--in-process", "--out", str(tmp_path / "cli"),
-                     "--no-plots"]) in (0, 1)
+    code = cli.main(["run", str(changed), "--in-process", "--out", str(tmp_path / "cli"), "--no-plots"])
     capsys.readouterr()
+    # the exit code is the verdict of the file's criteria: 0 when all pass, else 1
+    metrics = json.loads((tmp_path / "cli" / "metrics.json").read_text())
+    assert metrics["status"] == "completed"
+    assert code == (0 if all(c["passed"] for c in metrics["criteria"]) else 1)
     sc = quadfmu.load_scenario("waypoints")
     assert sc.set("plant.m", 0.57) is sc and sc.get("plant.m") == 0.57
     result = quadfmu.run(sc, in_process=True, out=tmp_path / "api", plots=False)
     assert (tmp_path / "api" / "timeseries.csv").read_bytes() == \
         (tmp_path / "cli" / "timeseries.csv").read_bytes()
+    assert result.passed == (code == 0) == metrics["passed"]
     assert json.loads((tmp_path / "api" / "scenario.json").read_text())["fmus"]["plant"]["parameters"]["m"] == 0.57
     # the controller still assumes 0.55 kg: the run says so, as the file's run does
     assert any("plant.m = 0.57 and position.m = 0.55 differ" in n for n in result.raw.notes)
