@@ -118,7 +118,12 @@ def test_a_flight_with_the_sequencer_records_what_the_same_events_give(seed):
     rng = random.Random(seed)
     mode = sorted(rng.sample([0.0, 0.1, 0.25, 0.2999, 0.31, 0.5, 0.65, 0.9, 0.985], 4))
     enable = sorted(rng.sample([0.0, 0.05, 0.3, 0.42, 0.7], 3))
-    mode_switches = [(t, rng.choice(MODES)) for t in mode]
+    # every switch changes the mode (from mode0 = 0 on): a flight where nothing switches
+    # would pass the comparison with its events trivially
+    values = [0]
+    for _ in mode:
+        values.append(rng.choice([m for m in MODES if m != values[-1]]))
+    mode_switches = list(zip(mode, values[1:]))
     enable_switches = [(t, not (i % 2)) for i, t in enumerate(enable)]
     a = _flight(False, mode_switches, enable_switches)
     b = _flight(True, mode_switches, enable_switches)
@@ -126,7 +131,17 @@ def test_a_flight_with_the_sequencer_records_what_the_same_events_give(seed):
     for name in a.names:
         assert np.array_equal(a.signal(name), b.signal(name)), name
     assert np.array_equal(b.signal("sequencer.mode"), b.signal("position.mode"))
-    assert len(set(b.signal("position.mode"))) > 1 or len(set(m for _, m in mode_switches)) == 1
+    # the recorded inputs are the switches, at the points the master's event rule gives
+    n = len(b.time) - 1
+    for signal, initial, switches in (("position.mode", 0, mode_switches),
+                                      ("attitude.enable", False, enable_switches)):
+        points = [first_point(t, 0.0, 0.01, n) for t, _ in switches]
+        want = []
+        for k in range(n + 1):
+            applied = [v for p, (_, v) in zip(points, switches) if p <= k]
+            want.append(float(applied[-1] if applied else initial))
+        assert list(b.signal(signal)) == want, signal
+    assert len(set(b.signal("position.mode"))) > 1
 
 
 def _init(**values):
@@ -140,7 +155,8 @@ def _init(**values):
     return s
 
 
-@pytest.mark.parametrize("values, name, reason", [
+#: bad sequences: parameter values, the parameter named, what the message says
+BAD_SEQUENCES = [
     ({"mode_count": 2, "mode_t_1": 4.5, "mode_t_2": 4.5}, "'mode_t_2'", "switch times must increase"),
     ({"mode_count": 2, "mode_t_1": 6.0, "mode_t_2": 4.5}, "'mode_t_2'", "switch times must increase"),
     ({"enable_count": 1, "enable_t_1": float("nan")}, "'enable_t_1'", "must be finite"),
@@ -149,12 +165,53 @@ def _init(**values):
     ({"mode_count": 9}, "'mode_count'", "must be an integer in [0, 8]"),
     ({"mode_t_1": 4.5}, "'mode_t_1'", "switch 1 is set (mode_t_1 = 4.5) but mode_count = 0"),
     ({"enable_count": 1, "enable_t_2": 0.0, "enable_2": False}, "'enable_2'", "but enable_count = 1"),
-])
+]
+
+
+@pytest.mark.parametrize("values, name, reason", BAD_SEQUENCES)
 def test_bad_sequences_are_refused_at_initialization_naming_the_parameter(values, name, reason):
     s = _init(**values)
     assert s.error is not None and f"invalid parameter {name}" in s.error and reason in s.error, s.error
     assert "\n" not in s.error
     assert s.do_step(0.0, 0.01) is False            # every step refused (fmi2Discard), no exception
+
+
+@pytest.mark.parametrize("values, name, reason", BAD_SEQUENCES)
+def test_bad_sequences_are_refused_by_the_built_fmu_naming_the_parameter(quad_fmus, values, name, reason,
+                                                                         tmp_path):
+    """The same refusals through the FMU a host loads: under our master the run is bad input,
+    at initialization, in one line naming the instance and the parameter; a plain fmpy host
+    that ignores the log and steps anyway gets fmi2Discard, and frees the instance."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+
+    sc = parse_scenario({"scenario": {"name": "s", "step_size": 0.01, "stop_time": 0.1},
+                         "fmus": {"sequencer": {"fmu": "QuadSequencer", "parameters": values}}}, file="s.toml")
+    r = run_scenario(sc, resolver=quad_fmus, plots=False)
+    assert r.status == "failed" and r.bad_input, r.message
+    assert r.failure["phase"] == "initialization" and r.failure["fmu"] == "sequencer", r.failure
+    assert f"sequencer: invalid parameter {name}" in r.message and reason in r.message, r.message
+    assert "\n" not in r.message
+
+    path = str(quad_fmus["QuadSequencer"])
+    md = read_model_description(path)
+    var = {v.name: v for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path, str(tmp_path / "seq")),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="sequencer")
+    fmu.instantiate()
+    try:
+        for key, value in values.items():
+            getattr(fmu, f"set{var[key].type}")([var[key].valueReference], [value])
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        with pytest.raises(FMICallException) as e:
+            fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+        assert e.value.status == 2, e.value          # fmi2Discard
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()
 
 
 @pytest.mark.parametrize("parameters, needle", [
