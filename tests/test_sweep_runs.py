@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 import json
 import math
+import statistics
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +16,7 @@ from quadfmu.orchestrator import load_scenario
 from quadfmu.orchestrator.sweep import prepare_sweep, run_sweep
 from quadfmu.orchestrator.sweep.command import read_file_design
 from quadfmu.orchestrator.sweep.design import merge_designs, parse_cli_design
-from quadfmu.orchestrator.sweep.rows import RowFileError, parquet_available
+from quadfmu.orchestrator.sweep.rows import RowFileError
 from tests import fixture_fmus
 
 SCENARIOS = Path(__file__).parent / "sweep_scenarios"
@@ -43,6 +45,16 @@ def sweep(prep, out, **kw):
     kw.setdefault("progress", False)
     kw.setdefault("plots", False)
     return run_sweep(prep, out, **kw)
+
+
+def read_parquet(path: Path) -> list[dict]:
+    """The rows of a runs.parquet. pyarrow is a test dependency: without it this check
+    fails, naming the install, rather than being left out."""
+    try:
+        import pyarrow.parquet as pq
+    except ImportError as e:
+        pytest.fail(f"pyarrow is a test dependency (pip install '.[test]'): {e}", pytrace=False)
+    return pq.read_table(path).to_pylist()
 
 
 # grid gain x offset x fail_at crossed with 3 draws of delay_s: 54 runs, completed,
@@ -97,15 +109,26 @@ def test_serial_processes_and_a_local_dask_cluster_give_the_same_rows(tmp_path):
     for other in ("procs", "dask"):
         h, b = csv_lines(tmp_path / other / "runs.csv")
         assert h == head and b == a          # the same rows, bit for bit, by run id
-    if parquet_available():
-        import pyarrow.parquet as pq
-        table = pq.read_table(tmp_path / "dask" / "runs.parquet").to_pylist()
-        by_id = {r["run_id"]: r for r in serial.rows}
-        assert len(table) == len(by_id)
-        for r in table:
-            for k, v in r.items():
-                w = by_id[r["run_id"]][k]
-                assert (v == w) or (isinstance(v, float) and math.isnan(v) and math.isnan(w)), k
+    assert dask.parquet is True
+    table = read_parquet(tmp_path / "dask" / "runs.parquet")
+    by_id = {r["run_id"]: r for r in serial.rows}
+    assert len(table) == len(by_id)
+    for r in table:
+        for k, v in r.items():
+            w = by_id[r["run_id"]][k]
+            assert (v == w) or (isinstance(v, float) and math.isnan(v) and math.isnan(w)), k
+
+
+def test_without_pyarrow_the_rows_are_in_runs_csv_and_no_parquet_is_written(tmp_path, monkeypatch):
+    """pyarrow is not in the main install: a sweep then writes runs.csv alone and says so in
+    its result (the command line prints "no runs.parquet: pyarrow is not installed")."""
+    monkeypatch.setitem(sys.modules, "pyarrow", None)           # import pyarrow fails
+    monkeypatch.setitem(sys.modules, "pyarrow.parquet", None)
+    prep = prepare(file_design=False, grid=["probe.gain=[0.5, 1]"])
+    res = sweep(prep, tmp_path / "out", workers=1)
+    assert res.parquet is False and not (tmp_path / "out" / "runs.parquet").exists()
+    _, lines = csv_lines(tmp_path / "out" / "runs.csv")
+    assert sorted(lines) == sorted(p.run_id for p in prep.points)
 
 
 def test_resume_runs_only_the_points_not_in_runs_csv(tmp_path):
@@ -194,10 +217,9 @@ def test_resume_after_a_worker_died_gives_one_line_per_run_in_runs_csv(tmp_path)
         assert r["metric:final_y"] == pytest.approx(r["probe.gain"] * STOP, rel=1e-12)
     fresh = sweep(prep, tmp_path / "fresh", workers=1)
     assert csv_lines(out / "runs.csv")[1] == csv_lines(tmp_path / "fresh" / "runs.csv")[1]
-    if parquet_available():
-        import pyarrow.parquet as pq
-        table = pq.read_table(out / "runs.parquet").to_pylist()
-        assert sorted(r["run_id"] for r in table) == sorted(ids)
+    assert again.parquet is True
+    table = read_parquet(out / "runs.parquet")
+    assert sorted(r["run_id"] for r in table) == sorted(ids)
     # a file with a run id on several lines (an older sweep's) is rewritten with its last one
     head, *data = raw
     dup = out / "dup"
@@ -296,17 +318,23 @@ def test_the_sweep_benchmark_runs_every_engine_on_the_same_rows(tmp_path):
     pytest.importorskip("distributed")
     from quadfmu.orchestrator.sweep.bench import ENGINES, bench_sweep, format_bench
     res = bench_sweep(SCENARIOS / "probe.toml", fixture_fmus.fmus(fixture_fmus.SWEEP),
-                      grid=["probe.gain=0.5:1.5:4"], rounds=1, out_dir=tmp_path, burn_s=0.05,
+                      grid=["probe.gain=0.5:1.5:4"], rounds=3, out_dir=tmp_path, burn_s=0.05,
                       idle_s=0)
     assert res["same_rows"] is True
     assert set(res["engines"]) == {e[0] for e in ENGINES}
+    # the figures are medians of the rounds' own wall times (three rounds, so that a median
+    # differs from a mean or from one round's time)
+    walls = {}
     for label, _, _ in ENGINES:
         e = res["engines"][label]
-        assert len(e["wall_s_all"]) == 1 and e["runs_per_s"] == pytest.approx(4 / e["wall_s_median"])
-    assert res["processes_2_over_serial"] == pytest.approx(
-        res["engines"]["processes_2"]["runs_per_s"] / res["engines"]["serial"]["runs_per_s"])
+        assert len(e["wall_s_all"]) == 3 and all(w > 0 for w in e["wall_s_all"])
+        walls[label] = statistics.median(e["wall_s_all"])
+        assert e["runs_per_s"] == pytest.approx(4 / walls[label], rel=1e-12)
+    assert res["processes_2_over_serial"] == pytest.approx(walls["serial"] / walls["processes_2"], rel=1e-12)
+    assert res["dask_local_2_over_processes_2"] == pytest.approx(walls["processes_2"] / walls["dask_local_2"],
+                                                                 rel=1e-12)
     assert 0 < res["cpu_burn"][0]["ratio"] <= 2.5
-    assert res["reuse"]["runs_each"] == 4
+    assert res["reuse"]["runs_each"] == 3 * 4
     assert "reuse saving per run" in format_bench(res)
 
 
