@@ -189,7 +189,12 @@ def test_a_separate_scheduler_and_workers_give_the_serial_rows_and_a_killed_work
     assert inits[gain][0] == pid and inits[gain][1] != pid
 
 
-def test_a_killed_scheduler_ends_the_sweep_with_one_line_and_resume_finishes_it(sweep_fmu_dir, tmp_path):
+@pytest.mark.parametrize("resume_on", ["processes", "dask"])
+def test_a_killed_scheduler_ends_the_sweep_with_one_line_and_resume_finishes_it(sweep_fmu_dir, tmp_path,
+                                                                                resume_on):
+    """--resume completes the sweep on the process pool, or on a new Dask cluster (a new
+    scheduler and workers, as a user restarts them): the rows the sweep had are kept as they
+    were, each run id is on one line, and the rows are the serial run's."""
     tokens, trace = tmp_path / "tokens", tmp_path / "trace.txt"
     serial = _serial(sweep_fmu_dir, tmp_path, tokens, trace)
     for f in tokens.iterdir():
@@ -216,9 +221,20 @@ def test_a_killed_scheduler_ends_the_sweep_with_one_line_and_resume_finishes_it(
     assert err.count("\n") == 1 and "lost the Dask scheduler" in err and "--resume" in err, err
     assert _data_lines(out / "runs.csv") == before
     _tokens(tokens, 2 * N, "b")
-    done = subprocess.run(cmd[:cmd.index("--dask")] + ["--workers", "2", "--resume"], capture_output=True,
-                          text=True, timeout=120)
+    base = cmd[:cmd.index("--dask")]
+    if resume_on == "processes":
+        done = subprocess.run(base + ["--workers", "2", "--resume"], capture_output=True, text=True, timeout=120)
+    else:
+        (tmp_path / "second").mkdir()
+        again = Cluster(tmp_path / "second")
+        try:
+            again.start()
+            done = subprocess.run(base + ["--dask", again.address, "--resume"], capture_output=True, text=True,
+                                  timeout=120)
+        finally:
+            again.stop()
     assert done.returncode == 0, done.stderr
+    assert f"{N} runs: {N} passed (100.0%)" in done.stdout and "; 2 resumed from runs.csv" in done.stdout, done.stdout
     lines = _data_lines(out / "runs.csv")
     ids = [ln.split(",", 1)[0] for ln in lines]
     assert len(lines) == N and len(set(ids)) == N
