@@ -218,7 +218,7 @@ def generate(args, resolver, scenarios_dir) -> int:
     try:
         res = calibrate(fit, lo, hi, args.grid, args.tol)
     except CalibrationError as e:
-        print(f"quadfmu calibrate: {e}")
+        print(f"quadfmu calibrate: {e}", file=__import__("sys").stderr)
         return 1
     print("\n".join(report(fit, res)))
     return 1 if res["on_edge"] else 0

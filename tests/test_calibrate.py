@@ -116,3 +116,57 @@ def test_the_scenarios_drag_is_the_least_squares_value_on_table_2_xy(quad_classe
     assert s_0 < s_lo and s_0 < s_hi
     vertex = theta0 + h / 2 * (s_lo - s_hi) / (s_lo - 2 * s_0 + s_hi)
     assert abs(vertex - theta0) < 0.01
+
+
+PROBE = Path(__file__).resolve().parent / "sweep_scenarios" / "probe.toml"
+
+
+def _probe_fit(tmp_path, paper=1.2):
+    """The sweep tests' ramp y = offset + gain t with two calibration claims on y(1) and
+    max y, both gain at offset 0: the least-squares gain is ``paper``."""
+    path = tmp_path / "fit.toml"
+    path.write_text(textwrap.dedent(f"""
+        extends = "{PROBE}"
+        [[claims]]
+        name = "final y"
+        metric = "final_y"
+        paper = {paper}
+        role = "calibration"
+        [[claims]]
+        name = "largest y"
+        metric = "max_y"
+        paper = {paper}
+        role = "calibration"
+    """))
+    return path
+
+
+@pytest.mark.parametrize("extra, code, needle", [
+    ([], 0, "calibrated probe.gain = 1.2000 on final y, largest y"),
+    (["--range", "0.5:1.0"], 1, "the minimum lies on the edge of the range: widen --range"),
+    (["--parameter", "probe.fail_at"], 1, "quadfmu calibrate: the run at theta = "),
+    (["--range", "a:b"], 2, "quadfmu calibrate: --range 'a:b': expected LO:HI (numbers)"),
+    (["--range", "2:1"], 2, "quadfmu calibrate: needs LO < HI, --grid >= 3 and --tol > 0"),
+    (["--grid", "2"], 2, "quadfmu calibrate: needs LO < HI, --grid >= 3 and --tol > 0"),
+    (["--parameter", "nope.k"], 2, "quadfmu calibrate: --parameter 'nope.k': the scenario has no FMU 'nope'"),
+    (["--no-claims"], 2, "no [[claims]] with role = \"calibration\" to fit on"),
+])
+def test_the_command_line_exit_codes(sweep_fmu_dir, tmp_path, capsys, extra, code, needle):
+    """0 for a fit inside the range, 1 for a minimum on its edge or a run that fails (the
+    probe refuses to step after fail_at, here set to the fitted value), 2 for bad input, one
+    line on stderr before any run. The fit itself is the closed form: gain = 1.2."""
+    from quadfmu import cli
+
+    scenario = str(PROBE) if extra == ["--no-claims"] else str(_probe_fit(tmp_path))
+    extra = [] if extra == ["--no-claims"] else extra
+    if "--parameter" not in extra:
+        extra = ["--parameter", "probe.gain", *extra]
+    argv = ["calibrate", scenario, "--fmu-dir", str(sweep_fmu_dir), "--range", "0.5:2", "--tol", "1e-4", *extra]
+    assert cli.main(argv) == code
+    out, err = capsys.readouterr()
+    assert needle in (out if code == 0 or "edge" in needle else err), (out, err)
+    if code == 2:
+        assert err.count("\n") == 1 and "theta =" not in out, (out, err)
+    if code == 0:
+        theta = float(out.split("calibrated probe.gain = ")[1].split()[0])
+        assert abs(theta - 1.2) < 1e-4
