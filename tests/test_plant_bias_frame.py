@@ -3,6 +3,8 @@
 Remark 2 of the paper speaks of a constant bias "in the position acceleration dynamics",
 which (2) writes in the body frame: v_dot = -w x v - (T/m) e3 + R^T g e3 + b. The default
 (inertial) bias enters as R^T b instead, i.e. an inertial push constant in the world."""
+import math
+
 import numpy as np
 import pytest
 
@@ -98,3 +100,55 @@ def test_invalid_bias_frame_is_refused_naming_the_parameter():
     with pytest.raises(ParameterError) as info:
         QuadrotorPlant(bias_frame="world")
     assert info.value.name == "bias_frame"
+
+
+def _fly_plant_fmu(path, tmp_path, bias_frame, b, steps=10, h=0.01):
+    """The built QuadPlant FMU in a plain fmpy host: yawed 90 deg at rest off the ground,
+    no thrust, torque or drag, bias b; the body velocity after ``steps`` steps."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path), str(tmp_path / bias_frame)),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="plant")
+    fmu.instantiate()
+    try:
+        s = math.sqrt(0.5)
+        fmu.setString([vr["bias_frame"]], [bias_frame])
+        fmu.setBoolean([vr["ground"]], [False])
+        fmu.setReal([vr[n] for n in ("p0_z", "q0_1", "q0_2", "q0_3", "q0_4")], [-5.0, 0.0, 0.0, s, s])
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        fmu.setReal([vr[n] for n in ("b_x", "b_y", "b_z")], list(b))
+        for k in range(steps):
+            fmu.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+        v = fmu.getReal([vr[n] for n in ("v_x", "v_y", "v_z")])
+        fmu.terminate()
+    finally:
+        fmu.freeInstance()
+    return np.array(v)
+
+
+def test_the_bias_frame_parameter_reaches_the_model_through_the_fmu(quad_fmus, tmp_path):
+    """The String parameter bias_frame as a host sets it (fmi2SetString): at rest, yawed
+    90 deg (R = Rz(90 deg), so R^T b = (b_y, -b_x, b_z)), with no thrust, the body velocity
+    grows at g e3 + b for a body-frame bias and at g e3 + R^T b for an inertial one."""
+    b, t = (0.3, -0.2, 0.1), 0.1
+    body = _fly_plant_fmu(quad_fmus["QuadPlant"], tmp_path, "body", b)
+    inertial = _fly_plant_fmu(quad_fmus["QuadPlant"], tmp_path, "inertial", b)
+    assert np.allclose(body, t * np.array([b[0], b[1], G + b[2]]), rtol=0, atol=1e-12), body
+    assert np.allclose(inertial, t * np.array([b[1], -b[0], G + b[2]]), rtol=0, atol=1e-12), inertial
+
+
+def test_an_unknown_bias_frame_is_refused_by_the_fmu_naming_the_parameter(quad_fmus):
+    from quadfmu.orchestrator import parse_scenario, run_scenario
+
+    sc = parse_scenario({"scenario": {"name": "s", "step_size": 0.01, "stop_time": 0.1},
+                         "fmus": {"plant": {"fmu": "QuadPlant", "parameters": {"bias_frame": "world"}}}},
+                        file="s.toml")
+    r = run_scenario(sc, resolver=quad_fmus, plots=False)
+    assert r.status == "failed" and r.bad_input and r.failure["phase"] == "initialization", r.message
+    assert "invalid parameter 'bias_frame'" in r.message and "'world'" in r.message, r.message
+    assert "\n" not in r.message
