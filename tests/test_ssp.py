@@ -332,6 +332,60 @@ def test_engines_run_the_archive_with_our_results(engine, short_archive, jacobi)
     assert not bad, "; ".join(f"{a.signal}: {a.max_abs:.3g} at t = {a.at_time:g} s" for a in bad[:5])
 
 
+@pytest.fixture(scope="module")
+def bindings_only(quad_fmus, tmp_path_factory):
+    """The short flight with a heavier vehicle (plant.m, Real) and the other K_Delta
+    (position.coupling, String), as an archive of the built FMUs as they are
+    (`--built-fmus --string-bindings`): the scenario's parameters are in its bindings only.
+    Returns the scenario, our Jacobi run of it and the archive."""
+    import dataclasses
+    sc = dataclasses.replace(load_scenario(LEMNISCATE), stop_time=SHORT_STOP)
+    sc.fmus["plant"].parameters["m"] = 0.57
+    sc.fmus["position"].parameters["coupling"] = "full"
+    ours = run_scenario(sc, resolver=quad_fmus, algorithm="jacobi", plots=False)
+    assert ours.status == "completed", ours.message
+    archive = ssp.export_ssp(sc, tmp_path_factory.mktemp("ssp") / "bindings.ssp", quad_fmus,
+                             configured_fmus=False, string_bindings=True)
+    return sc, ours, archive
+
+
+def test_the_bindings_only_archive_packs_the_built_fmus_and_its_bindings_matter(quad_fmus, bindings_only):
+    """The packed FMUs are byte for byte the built ones, and bindings of every type differ
+    from those FMUs' own start values (the sequencer's switches, the mass, K_Delta's form):
+    a binding an engine did not apply would show in its record."""
+    from fmpy import read_model_description
+
+    sc, _, archive = bindings_only
+    exp = ssp.read_experiment(archive)
+    differ = {}
+    with zipfile.ZipFile(archive) as zf:
+        for name, comp in exp.components.items():
+            built = Path(quad_fmus[sc.fmus[name].fmu])
+            assert zf.read(comp.source) == built.read_bytes(), name
+            starts = {v.name: v.start for v in read_model_description(str(built)).modelVariables}
+            for var, (type_, text) in comp.parameters.items():
+                if ssp._parse_value(type_, text) != ssp._parse_value(type_, starts[var]):
+                    differ[f"{name}.{var}"] = type_
+    assert {"sequencer.mode0": "Integer", "sequencer.mode_t_1": "Real", "sequencer.enable0": "Boolean",
+            "plant.m": "Real", "position.coupling": "String"}.items() <= differ.items(), differ
+
+
+@pytest.mark.parametrize("engine", ["libcosim", "ecos"])
+def test_engines_fly_the_archives_parameter_bindings_alone(engine, bindings_only):
+    """libcosim and Ecos, which read parameter bindings, fly the bindings-only archive with
+    our record (to 1e-9 relative, first point included)."""
+    engines.require(engine)
+    _, ours, archive = bindings_only
+    spec = masters.system_from_ssp(archive, record=ours.names, events=False)
+    run = masters.ENGINES[engine](spec, ssp=archive)
+    kept = [j for j, s in enumerate(ours.names) if s not in run.unrecorded]
+    assert run.values.shape == ours.exchanged.shape
+    assert np.array_equal(run.values[0, kept], ours.exchanged[0, kept])
+    table = masters.compare(ours.names, ours.exchanged, run.values, ours.time, skip=run.unrecorded)
+    bad = [a for a in table if not a.max_abs <= TOL * a.scale]
+    assert not bad, "; ".join(f"{a.signal}: {a.max_abs:.3g} at t = {a.at_time:g} s" for a in bad[:5])
+
+
 def test_libcosim_flies_the_plain_archive_by_itself(quad_fmus, tmp_path):
     """The archive `quadfmu export-ssp` writes, run by libcosimpy alone as its user would
     (CosimExecution.from_ssp_file, the step size from the archive, its time-series observer,
