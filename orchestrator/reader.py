@@ -11,7 +11,7 @@ try:
 except ModuleNotFoundError:      # Python 3.10
     import tomli as tomllib
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Iterable, Mapping, NamedTuple, Sequence
 
 from .schema import (_FMU_KEY_RE, ALGORITHMS, CLAIM_ROLES, COMPARISON_OPS, METRIC_KINDS, PLOT_KINDS,
                      RESERVED_RESULT_KEYS, AbortSpec, AgreeSpec, ClaimSpec, ComparisonSpec, ConnectionSpec,
@@ -158,6 +158,20 @@ class _Table:
         if not out:
             raise self.err(name, "must not be empty")
         return out
+
+    def known(self, name: str, pool: Iterable[str], what: str) -> str:
+        """The string ``name``, which must name one of ``pool`` (a metric, a variant)."""
+        v = self.string(name)
+        self.check_known(name, v, pool, what)
+        return v
+
+    def check_known(self, key: str, value: str, pool: Iterable[str], what: str) -> None:
+        if value not in pool:
+            raise self.err(key, f"unknown {what} {value!r} ({_suggest(value, pool)})")
+
+    def all_known(self, name: str, values: Iterable[str], pool: Iterable[str], what: str) -> None:
+        for j, v in enumerate(values):
+            self.check_known(f"{name}[{j}]", v, pool, what)
 
     def table(self, name: str, default: Any = _MISSING) -> Any:
         v = self.raw(name, default)
@@ -341,13 +355,80 @@ _TOP_KEYS = ("scenario", "fmus", "connections", "events", "record", "abort", "me
 
 def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
                    base_dir: Path | None = None, path: Path | None = None) -> Scenario:
-    """Validate a scenario given as the dictionary that tomllib returns."""
+    """Validate a scenario given as the dictionary that tomllib returns: section by section
+    in this order (one function each), so the error is the first problem of the first
+    section that has one."""
     base_dir = base_dir or Path.cwd()
     top = _Table(file, "", dict(data))
     top.done(_TOP_KEYS)
+    run = _parse_run(top.table("scenario"), path)
+    fmus = _parse_fmus(top.table("fmus"), base_dir)
+    refs = _References(file, fmus)
+    connections = _parse_connections(top, refs)
+    events = _parse_events(top, refs, run)
+    record = _parse_record(top, refs)
+    abort = _parse_abort(top, refs)
+    metrics = _parse_metrics(top, refs, run)
+    variants = _parse_variants(top, fmus, base_dir)
+    criteria = _parse_criteria(top, metrics, variants)
+    plots = _parse_plots(top, refs)
+    comparisons = _parse_comparisons(top, metrics, variants)
+    summary_metrics = _parse_summary(top, metrics)
+    agree = _parse_agree(top, refs)
+    claims = _parse_claims(top, metrics, variants)
+    _refuse_repeats(file, claims, "name", "claim name")
+    _check_sweep(top)
+    return Scenario(path=path, file=file, name=run.name, description=run.description,
+                    step_size=run.step, stop_time=run.stop, start_time=run.start,
+                    algorithm=run.algorithm, fmus=fmus, connections=connections, events=events,
+                    record=record, abort=abort, metrics=metrics, criteria=criteria, plots=plots,
+                    variants=variants, comparisons=comparisons,
+                    summary_metrics=summary_metrics, agree=agree, claims=claims,
+                    source=copy.deepcopy(dict(data)))
 
-    # [scenario]
-    sc = top.table("scenario")
+
+class _Run(NamedTuple):
+    """The [scenario] table: name, description, time grid (s) and algorithm."""
+    name: str
+    description: str
+    step: float
+    stop: float
+    start: float
+    algorithm: str
+
+    def check_time(self, table: _Table, key: str, t: float) -> None:
+        """Refuse a time outside [start, stop] (by more than a thousandth of a step)."""
+        tol = self.step * 1e-3
+        if t < self.start - tol or t > self.stop + tol:
+            raise table.err(key, f"{t:g} s is outside the run [{self.start:g}, {self.stop:g}] s")
+
+
+class _References:
+    """Checks that a key names an FMU of [fmus], or a signal ``fmu.variable`` of one."""
+
+    def __init__(self, file: str, fmus: Mapping[str, FmuSpec]):
+        self.file = file
+        self.fmus = fmus
+
+    def fmu(self, key: str, fmu: str) -> None:
+        if fmu not in self.fmus:
+            raise ScenarioError(self.file, key, f"unknown FMU {fmu!r} ({_suggest(fmu, self.fmus)})")
+
+    def signal(self, key: str, sig: str, wildcard: bool = False) -> None:
+        f, v = split_signal(sig)
+        if not v:
+            raise ScenarioError(self.file, key, f"expected a signal 'fmu.variable', got {sig!r}")
+        self.fmu(key, f)
+        if v == "*" and not wildcard:
+            raise ScenarioError(self.file, key, f"'{sig}': a wildcard is only allowed in [record] signals")
+
+    def signals(self, table: _Table, name: str, sigs: Iterable[str], wildcard: bool = False) -> None:
+        """Check each signal of the array ``name`` of ``table``."""
+        for j, s in enumerate(sigs):
+            self.signal(table.sub(f"{name}[{j}]"), s, wildcard)
+
+
+def _parse_run(sc: _Table, path: Path | None) -> _Run:
     default_name = path.stem if path is not None else "scenario"
     name = sc.string("name", default_name)
     if not name.strip() or "/" in name or "\\" in name:
@@ -366,9 +447,10 @@ def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
                                   f"number of steps of step_size {step:g}")
     algorithm = sc.string("algorithm", "gauss-seidel", choices=ALGORITHMS)
     sc.done(("name", "description", "step_size", "stop_time", "start_time", "algorithm"))
+    return _Run(name, description, step, stop, start, algorithm)
 
-    # [fmus]
-    fmus_t = top.table("fmus")
+
+def _parse_fmus(fmus_t: _Table, base_dir: Path) -> dict[str, FmuSpec]:
     if not fmus_t.data:
         raise fmus_t.err(None, "at least one FMU is required")
     fmus: dict[str, FmuSpec] = {}
@@ -379,20 +461,10 @@ def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
                                "starting with a letter or '_'")
         fmus[key] = _parse_fmu(ft, key, base_dir)
     fmus_t.done(list(fmus))
+    return fmus
 
-    def check_fmu(key: str, fmu: str) -> None:
-        if fmu not in fmus:
-            raise ScenarioError(file, key, f"unknown FMU {fmu!r} ({_suggest(fmu, fmus)})")
 
-    def check_signal(key: str, sig: str, wildcard: bool = False) -> None:
-        f, v = split_signal(sig)
-        if not v:
-            raise ScenarioError(file, key, f"expected a signal 'fmu.variable', got {sig!r}")
-        check_fmu(key, f)
-        if v == "*" and not wildcard:
-            raise ScenarioError(file, key, f"'{sig}': a wildcard is only allowed in [record] signals")
-
-    # [[connections]]
+def _parse_connections(top: _Table, refs: _References) -> list[ConnectionSpec]:
     connections: list[ConnectionSpec] = []
     for i, ct in enumerate(top.array_of_tables("connections")):
         src = ct.string("from")
@@ -404,7 +476,7 @@ def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
                 if not v:
                     raise ct.err(k, f"expected 'fmu.variable', got {s!r} "
                                     "(connect whole FMUs with match = \"name\")")
-                check_fmu(ct.sub(k), f)
+                refs.fmu(ct.sub(k), f)
             ct.done(("from", "to"))
             (ff, fv), (tf, tv) = split_signal(src), split_signal(dst)
             connections.append(ConnectionSpec(i, ff, tf, fv, tv))
@@ -412,82 +484,88 @@ def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
             for k, s in (("from", src), ("to", dst)):
                 if "." in s:
                     raise ct.err(k, f"with match = \"name\" give an FMU name, got {s!r}")
-                check_fmu(ct.sub(k), s)
+                refs.fmu(ct.sub(k), s)
             pf = ct.string("prefix_from", "")
             pt = ct.string("prefix_to", "")
             exclude = ct.strings("exclude", [], nonempty=False)
             ct.done(("from", "to", "match", "prefix_from", "prefix_to", "exclude"))
             connections.append(ConnectionSpec(i, src, dst, None, None, match, pf, pt, tuple(exclude)))
+    return connections
 
-    # [[events]]
+
+def _parse_events(top: _Table, refs: _References, run: _Run) -> list[EventSpec]:
     events: list[EventSpec] = []
     for i, et in enumerate(top.array_of_tables("events")):
         t = et.number("time")
-        tol = step * 1e-3
-        if t < start - tol or t > stop + tol:
-            raise et.err("time", f"{t:g} s is outside the run [{start:g}, {stop:g}] s")
+        run.check_time(et, "time", t)
         st = et.table("set")
         if not st.data:
             raise st.err(None, "must set at least one variable")
         sets = []
         for sig, (value, vkey) in _flatten(st).items():
-            check_signal(vkey, sig)
+            refs.signal(vkey, sig)
             f, v = split_signal(sig)
-            sets.append((f, v, _check_value(file, vkey, value)))
+            sets.append((f, v, _check_value(refs.file, vkey, value)))
         et.done(("time", "set"))
         events.append(EventSpec(i, t, sets))
+    return events
 
-    # [record]
-    record: list[str] = []
-    if "record" in top.data:
-        rt = top.table("record")
-        record = rt.strings("signals", [], nonempty=False)
-        for j, s in enumerate(record):
-            check_signal(rt.sub(f"signals[{j}]"), s, wildcard=True)
-        rt.done(("signals",))
-    else:
-        top.used.add("record")
 
-    # [abort]
-    abort = None
-    if "abort" in top.data:
-        at = top.table("abort")
-        sigs = at.strings("signals")
-        for j, s in enumerate(sigs):
-            check_signal(at.sub(f"signals[{j}]"), s)
-        max_abs = at.number("max_abs", None, positive=True, finite=False)
-        at.done(("signals", "max_abs"))
-        abort = AbortSpec(sigs, max_abs)
+def _parse_record(top: _Table, refs: _References) -> list[str]:
+    if "record" not in top.data:
+        return []
+    rt = top.table("record")
+    record = rt.strings("signals", [], nonempty=False)
+    refs.signals(rt, "signals", record, wildcard=True)
+    rt.done(("signals",))
+    return record
 
-    # [metrics]
+
+def _parse_abort(top: _Table, refs: _References) -> AbortSpec | None:
+    if "abort" not in top.data:
+        return None
+    at = top.table("abort")
+    sigs = at.strings("signals")
+    refs.signals(at, "signals", sigs)
+    max_abs = at.number("max_abs", None, positive=True, finite=False)
+    at.done(("signals", "max_abs"))
+    return AbortSpec(sigs, max_abs)
+
+
+def _parse_metrics(top: _Table, refs: _References, run: _Run) -> dict[str, MetricSpec]:
     metrics: dict[str, MetricSpec] = {}
-    if "metrics" in top.data:
-        mt = top.table("metrics")
-        for mname in mt.data:
-            m = _parse_metric(mt.table(mname), mname, start, stop, step)
-            if mname in RESERVED_RESULT_KEYS:
-                raise mt.err(mname, f"{mname!r} is a reserved key of metrics.json; choose another name")
-            for j, s in enumerate(m.referenced_signals()):
-                check_signal(f"metrics.{mname}", s)
-            metrics[mname] = m
-        mt.done(list(metrics))
+    if "metrics" not in top.data:
+        return metrics
+    mt = top.table("metrics")
+    for mname in mt.data:
+        m = _parse_metric(mt.table(mname), mname, run.start, run.stop, run.step)
+        if mname in RESERVED_RESULT_KEYS:
+            raise mt.err(mname, f"{mname!r} is a reserved key of metrics.json; choose another name")
+        for s in m.referenced_signals():
+            refs.signal(f"metrics.{mname}", s)
+        metrics[mname] = m
+    mt.done(list(metrics))
+    return metrics
 
-    # [variants]
+
+def _parse_variants(top: _Table, fmus: Mapping[str, FmuSpec], base_dir: Path) -> dict[str, VariantSpec]:
     variants: dict[str, VariantSpec] = {}
-    if "variants" in top.data:
-        vt = top.table("variants")
-        if not vt.data:
-            raise vt.err(None, "define at least one variant or leave the table out")
-        for vname in vt.data:
-            variants[vname] = _parse_variant(vt.table(vname), vname, fmus, base_dir)
-        vt.done(list(variants))
+    if "variants" not in top.data:
+        return variants
+    vt = top.table("variants")
+    if not vt.data:
+        raise vt.err(None, "define at least one variant or leave the table out")
+    for vname in vt.data:
+        variants[vname] = _parse_variant(vt.table(vname), vname, fmus, base_dir)
+    vt.done(list(variants))
+    return variants
 
-    # [[criteria]]
+
+def _parse_criteria(top: _Table, metrics: Mapping[str, MetricSpec],
+                    variants: Mapping[str, VariantSpec]) -> list[CriterionSpec]:
     criteria: list[CriterionSpec] = []
     for i, ct in enumerate(top.array_of_tables("criteria")):
-        metric = ct.string("metric")
-        if metric not in metrics:
-            raise ct.err("metric", f"unknown metric {metric!r} ({_suggest(metric, metrics)})")
+        metric = ct.known("metric", metrics, "metric")
         cname = ct.string("name", metric)
         op = ct.string("op", choices=COMPARISON_OPS)
         limit = ct.number("limit", finite=False)
@@ -497,85 +575,76 @@ def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
         if cv is not None:
             if not variants:
                 raise ct.err("variants", "the scenario has no [variants]")
-            for j, v in enumerate(cv):
-                if v not in variants:
-                    raise ct.err(f"variants[{j}]", f"unknown variant {v!r} ({_suggest(v, variants)})")
+            ct.all_known("variants", cv, variants, "variant")
         ct.done(("name", "metric", "op", "limit", "variants"))
         criteria.append(CriterionSpec(i, cname, metric, op, limit, cv))
-    _refuse_repeats(file, criteria, "name", "criterion name")
+    _refuse_repeats(top.file, criteria, "name", "criterion name")
+    return criteria
 
-    # [[plots]]
+
+def _parse_plots(top: _Table, refs: _References) -> list[PlotSpec]:
     plots: list[PlotSpec] = []
     for i, pt in enumerate(top.array_of_tables("plots")):
         p = _parse_plot(pt, i)
         for s in p.referenced_signals():
-            check_signal(pt.key, s)
+            refs.signal(pt.key, s)
         plots.append(p)
-    _refuse_repeats(file, plots, "file", "plot file")
+    _refuse_repeats(top.file, plots, "file", "plot file")
+    return plots
 
-    # [[comparisons]]
+
+def _parse_comparisons(top: _Table, metrics: Mapping[str, MetricSpec],
+                       variants: Mapping[str, VariantSpec]) -> list[ComparisonSpec]:
     comparisons: list[ComparisonSpec] = []
     for i, ct in enumerate(top.array_of_tables("comparisons")):
         if not variants:
             raise ct.err(None, "comparisons need [variants]")
-        metric = ct.string("metric")
-        if metric not in metrics:
-            raise ct.err("metric", f"unknown metric {metric!r} ({_suggest(metric, metrics)})")
-        variant = ct.string("variant")
-        if variant not in variants:
-            raise ct.err("variant", f"unknown variant {variant!r} ({_suggest(variant, variants)})")
+        metric = ct.known("metric", metrics, "metric")
+        variant = ct.known("variant", variants, "variant")
         op = ct.string("op", choices=COMPARISON_OPS)
         against = ct.strings("against")
         for j, v in enumerate(against):
-            if v not in variants:
-                raise ct.err(f"against[{j}]", f"unknown variant {v!r} ({_suggest(v, variants)})")
+            ct.check_known(f"against[{j}]", v, variants, "variant")
             if v == variant:
                 raise ct.err(f"against[{j}]", f"a variant cannot be compared with itself ({v!r})")
         cname = ct.string("name", f"{variant} {metric} {op} {', '.join(against)}")
         ct.done(("name", "metric", "variant", "op", "against"))
         comparisons.append(ComparisonSpec(i, cname, metric, variant, op, against))
+    return comparisons
 
-    # [summary]
-    summary_metrics = None
-    if "summary" in top.data:
-        st = top.table("summary")
-        summary_metrics = st.strings("metrics", None)
-        for j, m in enumerate(summary_metrics or []):
-            if m not in metrics:
-                raise st.err(f"metrics[{j}]", f"unknown metric {m!r} ({_suggest(m, metrics)})")
-        st.done(("metrics",))
 
-    # [[agree]]
+def _parse_summary(top: _Table, metrics: Mapping[str, MetricSpec]) -> list[str] | None:
+    if "summary" not in top.data:
+        return None
+    st = top.table("summary")
+    summary_metrics = st.strings("metrics", None)
+    st.all_known("metrics", summary_metrics or [], metrics, "metric")
+    st.done(("metrics",))
+    return summary_metrics
+
+
+def _parse_agree(top: _Table, refs: _References) -> list[AgreeSpec]:
     agree: list[AgreeSpec] = []
     for i, at in enumerate(top.array_of_tables("agree")):
         variables = at.strings("variables")
         if len(variables) < 2:
             raise at.err("variables", f"needs two or more variables, got {len(variables)}")
-        for j, s in enumerate(variables):
-            check_signal(at.sub(f"variables[{j}]"), s)
+        refs.signals(at, "variables", variables)
         note = at.string("note", "")
         rtol = at.number("rtol", 0.0)
         if rtol < 0:
             raise at.err("rtol", f"must be >= 0, got {rtol:g}")
         at.done(("variables", "note", "rtol"))
         agree.append(AgreeSpec(i, variables, note, rtol))
+    return agree
 
-    claims = _parse_claims(top, metrics, variants)
-    _refuse_repeats(file, claims, "name", "claim name")
 
-    # [sweep]: a design of runs for a sweep of this scenario; a single run ignores it, and
-    # the sweep (quadfmu.orchestrator.sweep) validates its keys from ``Scenario.source``
+def _check_sweep(top: _Table) -> None:
+    """[sweep]: a design of runs for a sweep of this scenario; a single run ignores it, and
+    the sweep (quadfmu.orchestrator.sweep) validates its keys from ``Scenario.source``."""
     sweep = top.raw("sweep", None)
     if sweep is not None and not isinstance(sweep, dict):
         raise top.err("sweep", f"expected a table ([sweep]), got {_type_name(sweep)}")
-
-    return Scenario(path=path, file=file, name=name, description=description,
-                    step_size=step, stop_time=stop, start_time=start, algorithm=algorithm,
-                    fmus=fmus, connections=connections, events=events, record=record,
-                    abort=abort, metrics=metrics, criteria=criteria, plots=plots,
-                    variants=variants, comparisons=comparisons,
-                    summary_metrics=summary_metrics, agree=agree, claims=claims,
-                    source=copy.deepcopy(dict(data)))
 
 
 def _parse_claims(top: "_Table", metrics: Mapping[str, MetricSpec],
@@ -583,9 +652,7 @@ def _parse_claims(top: "_Table", metrics: Mapping[str, MetricSpec],
     """The [[claims]] entries: published results set against a metric (schema.ClaimSpec)."""
     claims: list[ClaimSpec] = []
     for i, ct in enumerate(top.array_of_tables("claims")):
-        metric = ct.string("metric")
-        if metric not in metrics:
-            raise ct.err("metric", f"unknown metric {metric!r} ({_suggest(metric, metrics)})")
+        metric = ct.known("metric", metrics, "metric")
         name = ct.string("name", metric)
         paper_raw = ct.raw("paper")
         values = paper_raw if isinstance(paper_raw, list) else [paper_raw]
@@ -613,9 +680,7 @@ def _parse_claims(top: "_Table", metrics: Mapping[str, MetricSpec],
         role = ct.string("role", "prediction", choices=CLAIM_ROLES)
         note = ct.string("note", "")
         cv = ct.strings("variants", None)
-        for j, v in enumerate(cv or []):
-            if v not in variants:
-                raise ct.err(f"variants[{j}]", f"unknown variant {v!r} ({_suggest(v, variants)})")
+        ct.all_known("variants", cv or [], variants, "variant")
         ct.done(("name", "metric", "paper", "op", "rtol", "component", "source", "role", "note",
                  "variants"))
         claims.append(ClaimSpec(i, name, metric, paper, op, rtol, component, source, role, note, cv))
