@@ -8,7 +8,7 @@ import difflib
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping
 
-from .schema import FmuSpec, Scenario, ScenarioError, split_signal
+from .schema import ConnectionSpec, FmuSpec, Scenario, ScenarioError, split_signal
 from .reader import _is_number, _type_name
 
 # --------------------------------------------------------------------------- model info
@@ -165,179 +165,224 @@ def _unknown_variable(file: str, key: str, fmu: str, var: str, info: ModelInfo,
 def resolve_system(scenario: Scenario, infos: Mapping[str, ModelInfo],
                    variant: str | None = None,
                    fmus: Mapping[str, FmuSpec] | None = None) -> ResolvedSystem:
-    """Check every variable reference against the FMUs' model descriptions."""
-    file = scenario.file
+    """Check every variable reference against the FMUs' model descriptions: start values,
+    connections, events, recorded signals and [[agree]], in this order."""
     fmus = dict(fmus) if fmus is not None else scenario.fmus_for_variant(variant)
-    where = f" in variant '{variant}'" if variant else ""
+    r = _Resolver(scenario, infos, variant, fmus)
+    parameters = r.parameters()
+    links, into = r.links()
+    events = r.events(into)
+    record_vars, recorded = r.recorded(links)
+    notes = r.agree_notes(parameters)
+    return ResolvedSystem(scenario=scenario, variant=variant, fmus=fmus, infos=dict(infos),
+                          links=links, parameters=parameters, events=events,
+                          recorded=recorded, record_vars=record_vars, notes=notes)
 
-    def lookup(key: str, fmu: str, var: str, causality: Iterable[str] | None) -> Variable:
-        info = infos[fmu]
+
+def _article(word: str) -> str:
+    return ("an " if word[0] in "aeiou" else "a ") + word
+
+
+class _Resolver:
+    """The checks of :func:`resolve_system`, one method per part of the scenario."""
+
+    def __init__(self, scenario: Scenario, infos: Mapping[str, ModelInfo], variant: str | None,
+                 fmus: Mapping[str, FmuSpec]):
+        self.scenario = scenario
+        self.file = scenario.file
+        self.infos = infos
+        self.variant = variant
+        self.fmus = fmus
+        self.where = f" in variant '{variant}'" if variant else ""
+
+    def error(self, key: str, message: str) -> ScenarioError:
+        return ScenarioError(self.file, key, message)
+
+    def lookup(self, key: str, fmu: str, var: str, causality: Iterable[str] | None) -> Variable:
+        info = self.infos[fmu]
         v = info.variables.get(var)
         if v is None:
-            raise _unknown_variable(file, key, fmu, var, info, causality, where)
+            raise _unknown_variable(self.file, key, fmu, var, info, causality, self.where)
         return v
 
-    def article(word: str) -> str:
-        return ("an " if word[0] in "aeiou" else "a ") + word
+    # ------------------------------------------------------------------ start values
+    def parameters(self) -> dict[str, list[tuple[Variable, Any]]]:
+        parameters: dict[str, list[tuple[Variable, Any]]] = {}
+        for name, spec in self.fmus.items():
+            parameters[name] = [self.start_value(name, spec, pname, value)
+                                for pname, value in spec.parameters.items()]
+        return parameters
 
-    # parameters
-    parameters: dict[str, list[tuple[Variable, Any]]] = {}
-    for name, spec in fmus.items():
-        out = []
-        for pname, value in spec.parameters.items():
-            group = "files" if pname in spec.files else "parameters"
-            key = f"fmus.{name}.{group}.{pname}"
-            if variant and pname in scenario.variants[variant].fmus.get(name, {}).get("parameters", {}):
-                key = f"variants.{variant}.fmus.{name}.{group}.{pname}"
-            v = lookup(key, name, pname, ("parameter", "input"))
-            if v.causality not in ("parameter", "input"):
-                raise ScenarioError(file, key, f"'{name}.{pname}' is {article(v.causality)}{where}; "
-                                               "only parameters and inputs can be given start values")
-            if v.variability == "constant":
-                raise ScenarioError(file, key, f"'{name}.{pname}' is a constant{where}")
-            out.append((v, _typed_value(file, key, v, value, name)))
-        parameters[name] = out
+    def start_value(self, name: str, spec: FmuSpec, pname: str, value: Any) -> tuple[Variable, Any]:
+        variant, where = self.variant, self.where
+        group = "files" if pname in spec.files else "parameters"
+        key = f"fmus.{name}.{group}.{pname}"
+        if variant and pname in self.scenario.variants[variant].fmus.get(name, {}).get("parameters", {}):
+            key = f"variants.{variant}.fmus.{name}.{group}.{pname}"
+        v = self.lookup(key, name, pname, ("parameter", "input"))
+        if v.causality not in ("parameter", "input"):
+            raise self.error(key, f"'{name}.{pname}' is {_article(v.causality)}{where}; "
+                                  "only parameters and inputs can be given start values")
+        if v.variability == "constant":
+            raise self.error(key, f"'{name}.{pname}' is a constant{where}")
+        return (v, _typed_value(self.file, key, v, value, name))
 
-    # connections
-    links: list[Link] = []
-    into: dict[tuple[str, str], Link] = {}
+    # ------------------------------------------------------------------ connections
+    def links(self) -> tuple[list[Link], dict[tuple[str, str], Link]]:
+        """The scalar links of [[connections]], and the link into each connected input."""
+        links: list[Link] = []
+        into: dict[tuple[str, str], Link] = {}
+        for c in self.scenario.connections:
+            for key, sf, sv, tf, tv in self.connection_pairs(c):
+                link = self.link(key, sf, sv, tf, tv, into)
+                into[(tf, tv.name)] = link
+                links.append(link)
+        return links, into
 
-    def add_link(key: str, sf: str, sv: Variable, tf: str, tv: Variable) -> None:
-        for fmu, var, side, want in ((sf, sv, "from", "output"), (tf, tv, "to", "input")):
-            if var.causality != want:
-                raise ScenarioError(file, f"{key}.{side}",
-                                    f"'{fmu}.{var.name}' is {article(var.causality)}{where}; "
-                                    "connections go from an output to an input")
-        for fmu, var, side in ((sf, sv, "from"), (tf, tv, "to")):
-            if var.type not in EXCHANGED:
-                raise ScenarioError(file, f"{key}.{side}",
-                                    f"'{fmu}.{var.name}' is {var.type}{where}; only Real, Integer and Boolean "
-                                    "variables can be connected (set Strings with parameters or events)")
-        if _kind(sv.type) != _kind(tv.type):
-            raise ScenarioError(file, key, f"'{sf}.{sv.name}' is {sv.type} and '{tf}.{tv.name}' is "
-                                           f"{tv.type}{where}; a connection joins two variables of one type")
-        prev = into.get((tf, tv.name))
-        if prev is not None:
-            raise ScenarioError(file, f"{key}.to",
-                                f"input '{tf}.{tv.name}' is already connected from "
-                                f"'{prev.src_fmu}.{prev.src.name}' ({prev.key})")
-        link = Link(key=key, src=sv, src_fmu=sf, dst=tv, dst_fmu=tf,
-                    feedthrough=infos[sf].has_feedthrough(sv.name))
-        into[(tf, tv.name)] = link
-        links.append(link)
-
-    for c in scenario.connections:
+    def connection_pairs(self, c: ConnectionSpec) -> list[tuple[str, str, Variable, str, Variable]]:
+        """(key, source FMU, output, target FMU, input) of one connection: its one pair, or
+        the outputs matched to inputs by name."""
         if c.match is None:
-            sv = lookup(f"{c.key}.from", c.from_fmu, c.from_var, ("output",))
-            tv = lookup(f"{c.key}.to", c.to_fmu, c.to_var, ("input",))
-            add_link(c.key, c.from_fmu, sv, c.to_fmu, tv)
-            continue
-        src_info, dst_info = infos[c.from_fmu], infos[c.to_fmu]
+            sv = self.lookup(f"{c.key}.from", c.from_fmu, c.from_var, ("output",))
+            tv = self.lookup(f"{c.key}.to", c.to_fmu, c.to_var, ("input",))
+            return [(c.key, c.from_fmu, sv, c.to_fmu, tv)]
+        src_info, dst_info = self.infos[c.from_fmu], self.infos[c.to_fmu]
         inputs = set(dst_info.inputs)
         outputs = set(src_info.outputs)
         for j, ex in enumerate(c.exclude):
             if ex not in inputs and ex not in outputs:
-                raise ScenarioError(file, f"{c.key}.exclude[{j}]",
-                                    f"{ex!r} is neither an output of '{c.from_fmu}' nor an input "
-                                    f"of '{c.to_fmu}'{where}")
+                raise self.error(f"{c.key}.exclude[{j}]",
+                                 f"{ex!r} is neither an output of '{c.from_fmu}' nor an input "
+                                 f"of '{c.to_fmu}'{self.where}")
         pairs = []
         for out in src_info.outputs:
             if not out.startswith(c.prefix_from):
                 continue
             target = c.prefix_to + out[len(c.prefix_from):]
             if target in inputs and out not in c.exclude and target not in c.exclude:
-                pairs.append((out, target))
+                pairs.append((c.key, c.from_fmu, src_info.variables[out], c.to_fmu,
+                              dst_info.variables[target]))
         if not pairs:
-            raise ScenarioError(file, c.key, f"no output of '{c.from_fmu}' matches an input of "
-                                             f"'{c.to_fmu}' by name{where}")
-        for out, target in pairs:
-            add_link(c.key, c.from_fmu, src_info.variables[out], c.to_fmu, dst_info.variables[target])
+            raise self.error(c.key, f"no output of '{c.from_fmu}' matches an input of "
+                                    f"'{c.to_fmu}' by name{self.where}")
+        return pairs
 
-    # events
-    events = []
-    for e in scenario.events:
-        sets = []
-        for fmu, var, value in e.sets:
-            key = f"{e.key}.set.{fmu}.{var}"
-            v = lookup(key, fmu, var, ("input", "parameter"))
-            if v.causality == "input":
-                link = into.get((fmu, var))
-                if link is not None:
-                    raise ScenarioError(file, key, f"input '{fmu}.{var}' is connected from "
-                                                   f"'{link.src_fmu}.{link.src.name}' ({link.key}); "
-                                                   "an event cannot set it")
-            elif v.causality == "parameter":
-                if v.variability != "tunable":
-                    raise ScenarioError(file, key, f"parameter '{fmu}.{var}' is {v.variability}{where}; "
-                                                   "only tunable parameters can change during the run")
-            else:
-                raise ScenarioError(file, key, f"'{fmu}.{var}' is {article(v.causality)}{where}; "
-                                               "events set inputs or tunable parameters")
-            sets.append((fmu, v, _typed_value(file, key, v, value, fmu)))
-        events.append((e.index, e.time, sets))
+    def link(self, key: str, sf: str, sv: Variable, tf: str, tv: Variable,
+             into: Mapping[tuple[str, str], Link]) -> Link:
+        where = self.where
+        for fmu, var, side, want in ((sf, sv, "from", "output"), (tf, tv, "to", "input")):
+            if var.causality != want:
+                raise self.error(f"{key}.{side}",
+                                 f"'{fmu}.{var.name}' is {_article(var.causality)}{where}; "
+                                 "connections go from an output to an input")
+        for fmu, var, side in ((sf, sv, "from"), (tf, tv, "to")):
+            if var.type not in EXCHANGED:
+                raise self.error(f"{key}.{side}",
+                                 f"'{fmu}.{var.name}' is {var.type}{where}; only Real, Integer and Boolean "
+                                 "variables can be connected (set Strings with parameters or events)")
+        if _kind(sv.type) != _kind(tv.type):
+            raise self.error(key, f"'{sf}.{sv.name}' is {sv.type} and '{tf}.{tv.name}' is "
+                                  f"{tv.type}{where}; a connection joins two variables of one type")
+        prev = into.get((tf, tv.name))
+        if prev is not None:
+            raise self.error(f"{key}.to", f"input '{tf}.{tv.name}' is already connected from "
+                                          f"'{prev.src_fmu}.{prev.src.name}' ({prev.key})")
+        return Link(key=key, src=sv, src_fmu=sf, dst=tv, dst_fmu=tf,
+                    feedthrough=self.infos[sf].has_feedthrough(sv.name))
 
-    # recorded signals, grouped per FMU in model-description order
-    wanted: dict[str, set[str]] = {name: set() for name in fmus}
-    for link in links:
-        wanted[link.src_fmu].add(link.src.name)
+    # ------------------------------------------------------------------ events
+    def events(self, into: Mapping[tuple[str, str], Link]) -> list[tuple[int, float, list[tuple[str, Variable, Any]]]]:
+        events = []
+        for e in self.scenario.events:
+            sets = [self.event_value(f"{e.key}.set.{fmu}.{var}", fmu, var, value, into)
+                    for fmu, var, value in e.sets]
+            events.append((e.index, e.time, sets))
+        return events
 
-    def want(key: str, sig: str, wildcard: bool = False) -> None:
+    def event_value(self, key: str, fmu: str, var: str, value: Any,
+                    into: Mapping[tuple[str, str], Link]) -> tuple[str, Variable, Any]:
+        where = self.where
+        v = self.lookup(key, fmu, var, ("input", "parameter"))
+        if v.causality == "input":
+            link = into.get((fmu, var))
+            if link is not None:
+                raise self.error(key, f"input '{fmu}.{var}' is connected from "
+                                      f"'{link.src_fmu}.{link.src.name}' ({link.key}); "
+                                      "an event cannot set it")
+        elif v.causality == "parameter":
+            if v.variability != "tunable":
+                raise self.error(key, f"parameter '{fmu}.{var}' is {v.variability}{where}; "
+                                      "only tunable parameters can change during the run")
+        else:
+            raise self.error(key, f"'{fmu}.{var}' is {_article(v.causality)}{where}; "
+                                  "events set inputs or tunable parameters")
+        return (fmu, v, _typed_value(self.file, key, v, value, fmu))
+
+    # ------------------------------------------------------------------ recorded signals
+    def recorded(self, links: Iterable[Link]) -> tuple[dict[str, list[Variable]], list[str]]:
+        """The variables read after each step, grouped per FMU in model-description order
+        (Real first, then Integer, then Boolean), and their names "fmu.var" in that order."""
+        sc = self.scenario
+        wanted: dict[str, set[str]] = {name: set() for name in self.fmus}
+        for link in links:
+            wanted[link.src_fmu].add(link.src.name)
+        for j, s in enumerate(sc.record):
+            self.want(wanted, f"record.signals[{j}]", s, wildcard=True)
+        if sc.abort is not None:
+            for j, s in enumerate(sc.abort.signals):
+                self.want(wanted, f"abort.signals[{j}]", s)
+        for m in sc.metrics.values():
+            for s in m.referenced_signals():
+                self.want(wanted, m.key, s)
+        for p in sc.plots:
+            for s in p.referenced_signals():
+                self.want(wanted, p.key, s)
+
+        record_vars: dict[str, list[Variable]] = {}
+        recorded: list[str] = []
+        for name in self.fmus:
+            # each type is one run of buffer columns
+            vs = sorted((self.infos[name].variables[v] for v in wanted[name]),
+                        key=lambda v: (EXCHANGED.index(v.type) if v.type != "Enumeration" else 1, v.index))
+            record_vars[name] = vs
+            recorded += [f"{name}.{v.name}" for v in vs]
+        return record_vars, recorded
+
+    def want(self, wanted: dict[str, set[str]], key: str, sig: str, wildcard: bool = False) -> None:
         fmu, var = split_signal(sig)
-        info = infos[fmu]
+        info = self.infos[fmu]
         if wildcard and var == "*":
             wanted[fmu].update(n for t in EXCHANGED for n in info.names("output", t))
             return
-        v = lookup(key, fmu, var, None)
+        v = self.lookup(key, fmu, var, None)
         if v.type not in EXCHANGED:
-            raise ScenarioError(file, key, f"'{sig}' is {v.type}{where}; only Real, Integer and Boolean "
-                                           "variables are recorded")
+            raise self.error(key, f"'{sig}' is {v.type}{self.where}; only Real, Integer and Boolean "
+                                  "variables are recorded")
         wanted[fmu].add(var)
 
-    for j, s in enumerate(scenario.record):
-        want(f"record.signals[{j}]", s, wildcard=True)
-    if scenario.abort is not None:
-        for j, s in enumerate(scenario.abort.signals):
-            want(f"abort.signals[{j}]", s)
-    for m in scenario.metrics.values():
-        for s in m.referenced_signals():
-            want(m.key, s)
-    for p in scenario.plots:
-        for s in p.referenced_signals():
-            want(p.key, s)
-
-    record_vars: dict[str, list[Variable]] = {}
-    recorded: list[str] = []
-    for name in fmus:
-        # Real variables first, then Integer, then Boolean (each in model-description order),
-        # so that each type is one run of buffer columns
-        vs = sorted((infos[name].variables[v] for v in wanted[name]),
-                    key=lambda v: (EXCHANGED.index(v.type) if v.type != "Enumeration" else 1, v.index))
-        record_vars[name] = vs
-        recorded += [f"{name}.{v.name}" for v in vs]
-
-    # [[agree]]: the value each variable starts with (as set here, else its start value)
-    notes = []
-    for a in scenario.agree:
-        values = []
-        for j, sig in enumerate(a.variables):
-            fmu, var = split_signal(sig)
-            v = lookup(f"{a.key}.variables[{j}]", fmu, var, None)
-            given = [x for w, x in parameters[fmu] if w.name == var]
-            if given:
-                values.append(given[-1])
-            elif v.start is not None:
-                values.append(_start_value(v))
-            else:
-                raise ScenarioError(file, f"{a.key}.variables[{j}]",
-                                    f"'{sig}' has no start value{where} and the scenario sets none")
-        if not _agree(values, a.rtol):
-            parts = [f"{sig} = {_show(x)}" for sig, x in zip(a.variables, values)]
-            shown = ", ".join(parts[:-1]) + " and " + parts[-1]
-            notes.append(f"{shown} differ ({a.key}){': ' + a.note if a.note else ''}")
-
-    return ResolvedSystem(scenario=scenario, variant=variant, fmus=fmus, infos=dict(infos),
-                          links=links, parameters=parameters, events=events,
-                          recorded=recorded, record_vars=record_vars, notes=notes)
+    # ------------------------------------------------------------------ [[agree]]
+    def agree_notes(self, parameters: Mapping[str, list[tuple[Variable, Any]]]) -> list[str]:
+        """A note for each [[agree]] entry whose variables start with different values (as
+        set here, else their start values)."""
+        notes = []
+        for a in self.scenario.agree:
+            values = []
+            for j, sig in enumerate(a.variables):
+                fmu, var = split_signal(sig)
+                v = self.lookup(f"{a.key}.variables[{j}]", fmu, var, None)
+                given = [x for w, x in parameters[fmu] if w.name == var]
+                if given:
+                    values.append(given[-1])
+                elif v.start is not None:
+                    values.append(_start_value(v))
+                else:
+                    raise self.error(f"{a.key}.variables[{j}]",
+                                     f"'{sig}' has no start value{self.where} and the scenario sets none")
+            if not _agree(values, a.rtol):
+                parts = [f"{sig} = {_show(x)}" for sig, x in zip(a.variables, values)]
+                shown = ", ".join(parts[:-1]) + " and " + parts[-1]
+                notes.append(f"{shown} differ ({a.key}){': ' + a.note if a.note else ''}")
+        return notes
 
 
 def _start_value(v: Variable) -> Any:
