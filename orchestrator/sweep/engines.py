@@ -35,7 +35,6 @@ import contextlib
 import logging
 import multiprocessing
 import multiprocessing.connection
-import os
 import signal
 import statistics
 import sys
@@ -340,141 +339,171 @@ def _dask_files(job: SweepJob) -> dict[str, tuple[str, str, bytes]]:
 
 def run_dask(job: SweepJob, points: Iterable[Point], sink: Sink, conn: DaskConnection,
              note: Note = print) -> None:
-    from distributed import wait
-    from distributed.scheduler import KilledWorker
+    _DaskSweep(job, points, sink, conn, note).run()
 
-    from . import dask_tasks
 
-    client = conn.client
-    names = job.layout.names
-    pending = collections.deque(points)
-    alone: set[str] = set()                 # run ids of a batch that lost its worker
-    tries: dict[str, int] = collections.Counter()
-    in_flight: dict[Any, list[Point]] = {}
-    per_run: collections.deque[float] = collections.deque(maxlen=16)
-    serial = iter(range(1 << 62))
-    plugin = dask_tasks.SweepPlugin(job, _dask_files(job))
-    registered = False
+class _DaskSweep:
+    """The state of one sweep on a Dask cluster (module docstring): the points not yet
+    submitted, the tasks in flight with their batches, the run times measured so far, and
+    the cluster's threads as last asked of the scheduler."""
 
-    asked = [0.0, 1]
+    def __init__(self, job: SweepJob, points: Iterable[Point], sink: Sink, conn: DaskConnection,
+                 note: Note):
+        from . import dask_tasks
 
-    def threads() -> int:
+        self.job, self.sink, self.conn, self.note = job, sink, conn, note
+        self.client = conn.client
+        self.pending: collections.deque[Point] = collections.deque(points)
+        self.alone: set[str] = set()                 # run ids of a batch that lost its worker
+        self.tries: dict[str, int] = collections.Counter()
+        self.in_flight: dict[Any, list[Point]] = {}
+        self.per_run: collections.deque[float] = collections.deque(maxlen=16)
+        self.serial = iter(range(1 << 62))
+        self.plugin = dask_tasks.SweepPlugin(job, _dask_files(job))
+        self.asked_at = 0.0                          # when the threads were last asked
+        self.nthreads = 1
+
+    def run(self) -> None:
+        client = self.client
+        registered = False
+        try:
+            try:
+                client.register_plugin(self.plugin, name=self.plugin.name)
+            except Exception as e:       # a worker that cannot unpickle it (no quadfmu there)
+                detail = " ".join(str(e).split())[:300] or type(e).__name__
+                raise EngineError(f"the Dask workers could not take the sweep ({type(e).__name__}: "
+                                  f"{detail})") from None
+            registered = True
+            self.fill()
+            away = None                          # since when the scheduler is out of reach
+            while self.in_flight:
+                done = self.wait()
+                if not done:
+                    if client.status != "running":
+                        away = away or time.monotonic()
+                        if time.monotonic() - away > DASK_LOST_S:
+                            raise self.gone()
+                    else:
+                        away = None
+                    continue
+                for f in done:
+                    self.collect(f, self.in_flight.pop(f))
+                if self.pending:
+                    self.fill()
+        finally:
+            if self.in_flight and client.status == "running":
+                with contextlib.suppress(Exception):
+                    client.cancel(list(self.in_flight))
+            if registered and client.status == "running":
+                with contextlib.suppress(Exception):
+                    client.unregister_worker_plugin(self.plugin.name)
+
+    def threads(self) -> int:
         """The cluster's threads (workers join and leave), asked of the scheduler at most
         every DASK_POLL_S * 4 seconds."""
         now = time.monotonic()
-        if now - asked[0] >= DASK_POLL_S * 4:
-            info = client.scheduler_info(n_workers=-1)
-            asked[:] = [now, max(1, sum(w.get("nthreads", 1) for w in info.get("workers", {}).values()))]
-        return asked[1]
+        if now - self.asked_at >= DASK_POLL_S * 4:
+            info = self.client.scheduler_info(n_workers=-1)
+            self.asked_at = now
+            self.nthreads = max(1, sum(w.get("nthreads", 1) for w in info.get("workers", {}).values()))
+        return self.nthreads
 
-    def batch_size(limit: int) -> int:
-        if not per_run:
+    def batch_size(self, limit: int) -> int:
+        if not self.per_run:
             return 1
-        run_s = statistics.median(per_run)
+        run_s = statistics.median(self.per_run)
         k = int(DASK_BATCH_S / max(run_s, 1e-6))
         # the last batches small enough that every worker stays busy to the end
-        return max(1, min(k, DASK_MAX_BATCH, -(-len(pending) // (2 * limit))))
+        return max(1, min(k, DASK_MAX_BATCH, -(-len(self.pending) // (2 * limit))))
 
-    def submit(limit: int) -> None:
-        if pending[0].run_id in alone:
+    def fill(self) -> None:
+        """Submit tasks until as many are in flight as the cluster has threads."""
+        limit = self.threads()
+        while self.pending and len(self.in_flight) < limit:
+            self.submit(limit)
+
+    def submit(self, limit: int) -> None:
+        from . import dask_tasks
+
+        pending = self.pending
+        if pending[0].run_id in self.alone:
             batch = [pending.popleft()]
         else:
             batch = []
-            k = batch_size(limit)
-            while pending and len(batch) < k and pending[0].run_id not in alone:
+            k = self.batch_size(limit)
+            while pending and len(batch) < k and pending[0].run_id not in self.alone:
                 batch.append(pending.popleft())
-        f = client.submit(dask_tasks.run_batch, job.job_id, batch, pure=False, retries=0,
-                          key=f"quadfmu-sweep-{job.job_id}-{next(serial)}")
-        in_flight[f] = batch
+        job = self.job
+        f = self.client.submit(dask_tasks.run_batch, job.job_id, batch, pure=False, retries=0,
+                               key=f"quadfmu-sweep-{job.job_id}-{next(self.serial)}")
+        self.in_flight[f] = batch
 
-    def lost(batch: list[Point]) -> None:
+    def wait(self) -> set:
+        """The tasks that finished within DASK_POLL_S (none while the scheduler is away)."""
+        from distributed import wait
+
+        try:
+            done, _ = wait(list(self.in_flight), timeout=DASK_POLL_S, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            return set()
+        except Exception:                # the client lost its scheduler
+            if self.client.status == "running":
+                raise
+            return set()
+        return done
+
+    def collect(self, f: Any, batch: list[Point]) -> None:
+        """The rows of a finished task to the sink; a lost worker's batch to :meth:`lost`."""
+        from distributed.scheduler import KilledWorker
+
+        try:
+            try:
+                msg = f.result()
+            finally:
+                # the result's copy on the worker goes now: were that worker to die
+                # later, the scheduler would otherwise run the task again to keep it
+                f.release()
+        except KilledWorker:
+            self.lost(batch)
+            return
+        except Exception as e:
+            if self.client.status != "running" or "Cancelled" in type(e).__name__:
+                self.in_flight[f] = batch          # counted among the runs not done
+                raise self.gone() from None
+            for p in batch:
+                self.sink(self.job.layout.lost_row(p, f"the task raised {type(e).__name__}: {e}"))
+            return
+        if msg[0] == "scenario-error":
+            raise _scenario_error(msg)
+        _, values, seconds = msg
+        names = self.job.layout.names
+        for v in values:
+            self.sink(dict(zip(names, v)))
+        if values:
+            self.per_run.append(seconds / len(values))
+
+    def lost(self, batch: list[Point]) -> None:
         """The batch's worker died (or the scheduler gave up on it): a batch of several
         points is run again one point per task; a point alone is tried again once. The
         cluster's threads are counted again before the next task goes: no task may wait on a
         worker behind another (a result waiting there would go if that worker died too)."""
-        asked[0] = -1e9
+        self.asked_at = -1e9
         if len(batch) > 1:
-            note(f"a Dask worker died running {len(batch)} runs; running each of them again")
+            self.note(f"a Dask worker died running {len(batch)} runs; running each of them again")
             for p in reversed(batch):
-                alone.add(p.run_id)
-                pending.appendleft(p)
+                self.alone.add(p.run_id)
+                self.pending.appendleft(p)
             return
         p = batch[0]
-        alone.add(p.run_id)
-        tries[p.run_id] += 1
-        if tries[p.run_id] <= RETRIES:
-            note(f"a Dask worker died running {p.run_id}; trying it again")
-            pending.appendleft(p)
+        self.alone.add(p.run_id)
+        self.tries[p.run_id] += 1
+        if self.tries[p.run_id] <= RETRIES:
+            self.note(f"a Dask worker died running {p.run_id}; trying it again")
+            self.pending.appendleft(p)
         else:
-            note(f"a Dask worker died running {p.run_id} again; recorded as not executed")
-            sink(job.layout.lost_row(p, _lost_message(tries[p.run_id])))
+            self.note(f"a Dask worker died running {p.run_id} again; recorded as not executed")
+            self.sink(self.job.layout.lost_row(p, _lost_message(self.tries[p.run_id])))
 
-    def gone() -> DaskLost:
-        left = len(pending) + sum(map(len, in_flight.values()))
-        return DaskLost(f"lost the Dask scheduler at {conn.address} ({left} runs not done)")
-
-    try:
-        try:
-            client.register_plugin(plugin, name=plugin.name)
-        except Exception as e:       # a worker that cannot unpickle it (no quadfmu there)
-            detail = " ".join(str(e).split())[:300] or type(e).__name__
-            raise EngineError(f"the Dask workers could not take the sweep ({type(e).__name__}: {detail})") from None
-        registered = True
-        limit = threads()
-        while pending and len(in_flight) < limit:
-            submit(limit)
-        away = None                          # since when the scheduler is out of reach
-        while in_flight:
-            try:
-                done, _ = wait(list(in_flight), timeout=DASK_POLL_S, return_when="FIRST_COMPLETED")
-            except TimeoutError:
-                done = set()
-            except Exception:                # the client lost its scheduler
-                if client.status == "running":
-                    raise
-                done = set()
-            if not done:
-                if client.status != "running":
-                    away = away or time.monotonic()
-                    if time.monotonic() - away > DASK_LOST_S:
-                        raise gone()
-                else:
-                    away = None
-                continue
-            for f in done:
-                batch = in_flight.pop(f)
-                try:
-                    try:
-                        msg = f.result()
-                    finally:
-                        # the result's copy on the worker goes now: were that worker to die
-                        # later, the scheduler would otherwise run the task again to keep it
-                        f.release()
-                except KilledWorker:
-                    lost(batch)
-                    continue
-                except Exception as e:
-                    if client.status != "running" or "Cancelled" in type(e).__name__:
-                        in_flight[f] = batch          # counted among the runs not done
-                        raise gone() from None
-                    for p in batch:
-                        sink(job.layout.lost_row(p, f"the task raised {type(e).__name__}: {e}"))
-                    continue
-                if msg[0] == "scenario-error":
-                    raise _scenario_error(msg)
-                _, values, seconds = msg
-                for v in values:
-                    sink(dict(zip(names, v)))
-                if values:
-                    per_run.append(seconds / len(values))
-            if pending:
-                limit = threads()
-                while pending and len(in_flight) < limit:
-                    submit(limit)
-    finally:
-        if in_flight and client.status == "running":
-            with contextlib.suppress(Exception):
-                client.cancel(list(in_flight))
-        if registered and client.status == "running":
-            with contextlib.suppress(Exception):
-                client.unregister_worker_plugin(plugin.name)
+    def gone(self) -> DaskLost:
+        left = len(self.pending) + sum(map(len, self.in_flight.values()))
+        return DaskLost(f"lost the Dask scheduler at {self.conn.address} ({left} runs not done)")
