@@ -477,24 +477,126 @@ def _legs(t_first, p_first, psi_first, times, points, yaws):
     return segs
 
 
+# ----------------------------------------------------------------- parameters
+# The keyword parameters of ReferenceGenerator by what uses them (their names are those of
+# the QuadReference FMU's parameters). A group is made from the keywords it names, which it
+# takes out of ``given`` (the defaults are here); it checks its numbers whatever the kind
+# (an FMU refuses any invalid one); the Strings are read only by the kinds that use them.
+
+
+class StepParameters:
+    """``step``: the point ``p1`` (m, NED) from ``t_step`` (s), which is also the time of a
+    ``yaw_step``."""
+
+    def __init__(self, given):
+        self.p1 = vector("p1", given.pop("p1", (0.0, 0.0, 0.0)))
+        self.t_step = finite("t_step", given.pop("t_step", 0.0))
+
+
+class YawParameters:
+    """``yaw_step`` and ``yaw_ramp``: the yaw ``psi1`` (rad) after the step, at the end of the
+    ramp; ``yaw_rate`` (rad/s, > 0): the ramp's rate, and the yaw rate of waypoint legs
+    without times."""
+
+    def __init__(self, given):
+        self.psi1 = finite("psi1", given.pop("psi1", 0.0))
+        self.yaw_rate = positive("yaw_rate", given.pop("yaw_rate", 0.5))
+
+
+class LemniscateParameters:
+    """``lemniscate`` (81): ``laps`` (>= 0, may be fractional) of 64/3 s each;
+    ``lemniscate_yaw`` "ramp" (the psi of (81)) or "fixed" (psi0 held)."""
+
+    def __init__(self, given):
+        self.laps = nonnegative("laps", given.pop("laps", 2))
+        self.lemniscate_yaw = given.pop("lemniscate_yaw", "ramp")
+        one_of("lemniscate_yaw", self.lemniscate_yaw, LEMNISCATE_YAWS)
+
+
+class CircleParameters:
+    """``circle`` and ``helix``: ``centre`` (m, NED), ``radius`` (m, > 0), ``omega`` (rad/s,
+    nonzero, positive from x towards y), ``climb_rate`` (m/s, upward; 0 for a circle),
+    ``turns`` (> 0), ``phase0`` (rad) and ``yaw_mode`` ("fixed" or "heading")."""
+
+    def __init__(self, given):
+        self.centre = vector("centre", given.pop("centre", (0.0, 0.0, -1.0)))
+        self.radius = positive("radius", given.pop("radius", 1.0))
+        self.omega = finite("omega", given.pop("omega", 0.5))
+        if self.omega == 0.0:
+            raise ParameterError("omega", "must be nonzero (rad/s; its sign sets the direction)")
+        self.climb_rate = finite("climb_rate", given.pop("climb_rate", 0.0))
+        self.turns = positive("turns", given.pop("turns", 1.0))
+        self.phase0 = finite("phase0", given.pop("phase0", 0.0))
+        self.yaw_mode = given.pop("yaw_mode", "fixed")
+        one_of("yaw_mode", self.yaw_mode, YAW_MODES)
+
+
+class WaypointParameters:
+    """``waypoints``: the points (a String, :func:`parse_waypoints`), the times they are
+    reached (``waypoint_times``, a String; empty: from ``speed``, m/s, > 0, and the
+    ``yaw_rate`` of :class:`YawParameters`)."""
+
+    def __init__(self, given):
+        self.waypoints = given.pop("waypoints", "")
+        self.waypoint_times = given.pop("waypoint_times", "")
+        self.speed = positive("speed", given.pop("speed", 1.0))
+
+
+class TableParameters:
+    """``table``: the CSV file ``table_file`` (a path or a ``file:`` URI, :func:`load_table`)."""
+
+    def __init__(self, given):
+        self.table_file = given.pop("table_file", "")
+
+
+class GovernorParameters:
+    """The governor (module docstring), for kinds :data:`GOVERNED_KINDS`: ``governor`` on or
+    off, the vehicle it assumes (``m`` kg, ``T_max`` N, ``g`` m/s^2), the k_min (48) it leaves
+    for the feedback (``k_margin``, m/s^2) and the time it takes to start and stop the curve
+    (``governor_ramp``, s)."""
+
+    def __init__(self, given):
+        self.governor = bool(given.pop("governor", False))
+        self.m = positive("m", given.pop("m", paper.M))
+        self.T_max = positive("T_max", given.pop("T_max", paper.T_MAX))
+        self.g = positive("g", given.pop("g", paper.G))
+        self.k_margin = nonnegative("k_margin", given.pop("k_margin", 1.0))
+        self.governor_ramp = positive("governor_ramp", given.pop("governor_ramp", 3.0))
+
+
+class FilterParameters:
+    """The filter (module docstring): natural frequency ``f_n`` (Hz), ``order`` (integer, 5 to
+    12), ``filtered`` (False: the raw reference) and ``substeps`` (RK4 substeps per step,
+    integer, 1 to 1000)."""
+
+    def __init__(self, given):
+        self.f_n = positive("f_n", given.pop("f_n", paper.F_N))
+        self.order = integer("order", given.pop("order", 5), 5, 12)
+        self.filtered = bool(given.pop("filtered", True))
+        self.substeps = integer("substeps", given.pop("substeps", 4), 1, 1000)
+
+
+#: the groups of keyword parameters of ReferenceGenerator, in the order they are checked
+PARAMETER_GROUPS = (StepParameters, YawParameters, LemniscateParameters, CircleParameters,
+                    WaypointParameters, TableParameters, FilterParameters, GovernorParameters)
+
+
 class ReferenceGenerator:
     """Desired position and yaw with their derivatives, see the module docstring.
 
     Parameters: ``kind`` (one of :data:`KINDS`), ``p0`` (m) and ``psi0`` (rad) the
-    initial point and yaw, ``p1`` (m) and ``t_step`` (s) for a step, ``psi1`` (rad) for
-    the yaw kinds, ``yaw_rate`` (rad/s, > 0) for a yaw ramp and for waypoint legs
-    without times, ``t_start`` (s) when a curve, ramp or the waypoints start, ``laps``
-    (>= 0, may be fractional) for the lemniscate; ``centre`` (m), ``radius`` (m, > 0),
-    ``omega`` (rad/s, nonzero), ``climb_rate`` (m/s, upward), ``turns`` (> 0),
-    ``phase0`` (rad) and ``yaw_mode`` ("fixed" or "heading") for a circle or helix;
-    ``lemniscate_yaw`` ("ramp", (81), or "fixed": psi0) for the lemniscate;
-    ``waypoints``, ``waypoint_times`` (Strings) and ``speed`` (m/s, > 0) for waypoints;
-    ``table_file`` (a CSV path) for a table; ``governor`` with ``m`` (kg), ``T_max``
-    (N), ``g`` (m/s^2), ``k_margin`` (m/s^2, the k_min the governor leaves for the
-    feedback) and ``governor_ramp`` (s); ``f_n`` (Hz) and ``order`` (integer >= 5) of
-    the filter, ``filtered`` and ``substeps`` (RK4 substeps per step, integer >= 1).
-    Every number is checked whether the kind uses it or not; the strings are read only by
-    the kinds that use them.
+    initial point and yaw, ``t_start`` (s) when a curve, a yaw ramp or the waypoints
+    start; the others by keyword, in the groups of :data:`PARAMETER_GROUPS`: ``p1`` and
+    ``t_step`` for a step (:class:`StepParameters`); ``psi1`` and ``yaw_rate`` for the yaw
+    kinds (:class:`YawParameters`); ``laps`` and ``lemniscate_yaw`` for the lemniscate
+    (:class:`LemniscateParameters`); ``centre``, ``radius``, ``omega``, ``climb_rate``,
+    ``turns``, ``phase0`` and ``yaw_mode`` for a circle or helix
+    (:class:`CircleParameters`); ``waypoints``, ``waypoint_times`` and ``speed``
+    (:class:`WaypointParameters`); ``table_file`` (:class:`TableParameters`); ``governor``
+    with ``m``, ``T_max``, ``g``, ``k_margin`` and ``governor_ramp``
+    (:class:`GovernorParameters`); ``f_n``, ``order``, ``filtered`` and ``substeps`` of the
+    filter (:class:`FilterParameters`). Every number is checked whether the kind uses it
+    or not; the strings are read only by the kinds that use them.
 
     :meth:`output` returns the 18 values named in :data:`OUTPUT_NAMES`. With the
     governor, :attr:`time_scale` is its ``s_max``; :attr:`warnings` lists what a user
@@ -512,112 +614,35 @@ class ReferenceGenerator:
     _a: tuple[float, ...]
     _maps: dict[float, StepMap]
 
-    def __init__(self, kind="lemniscate", p0=paper.P0_LEMNISCATE, psi0=0.0, p1=(0.0, 0.0, 0.0),
-                 t_step=0.0, t_start=12.0, laps=2, f_n=paper.F_N, order=5, filtered=True,
-                 substeps=4, psi1=0.0, yaw_rate=0.5, centre=(0.0, 0.0, -1.0), radius=1.0,
-                 omega=0.5, climb_rate=0.0, turns=1.0, phase0=0.0, yaw_mode="fixed",
-                 waypoints="", waypoint_times="", speed=1.0, table_file="", governor=False,
-                 m=paper.M, T_max=paper.T_MAX, g=paper.G, k_margin=1.0, governor_ramp=3.0,
-                 lemniscate_yaw="ramp"):
+    def __init__(self, kind="lemniscate", p0=paper.P0_LEMNISCATE, psi0=0.0, t_start=12.0,
+                 **parameters):
         one_of("kind", kind, KINDS)
         self.kind = kind
-        # every number is checked, whatever the kind uses (an FMU refuses any invalid one)
         self.p0 = vector("p0", p0)
         self.psi0 = finite("psi0", psi0)
-        self.p1 = vector("p1", p1)
-        self.t_step = finite("t_step", t_step)
         self.t_start = finite("t_start", t_start)
-        self.laps = nonnegative("laps", laps)
-        self.psi1 = finite("psi1", psi1)
-        self.yaw_rate = positive("yaw_rate", yaw_rate)
-        self.centre = vector("centre", centre)
-        self.radius = positive("radius", radius)
-        self.omega = finite("omega", omega)
-        if self.omega == 0.0:
-            raise ParameterError("omega", "must be nonzero (rad/s; its sign sets the direction)")
-        self.climb_rate = finite("climb_rate", climb_rate)
-        self.turns = positive("turns", turns)
-        self.phase0 = finite("phase0", phase0)
-        one_of("yaw_mode", yaw_mode, YAW_MODES)
-        self.yaw_mode = yaw_mode
-        one_of("lemniscate_yaw", lemniscate_yaw, LEMNISCATE_YAWS)
-        self.lemniscate_yaw = lemniscate_yaw
-        self.speed = positive("speed", speed)
-        self.f_n = positive("f_n", f_n)
-        self.order = integer("order", order, 5, 12)
-        self.filtered = bool(filtered)
-        self.substeps = integer("substeps", substeps, 1, 1000)
+        given = parameters
+        self.step_parameters = StepParameters(given)
+        self.yaw_parameters = YawParameters(given)
+        self.lemniscate_parameters = LemniscateParameters(given)
+        self.circle_parameters = CircleParameters(given)
+        self.waypoint_parameters = WaypointParameters(given)
+        self.table_parameters = TableParameters(given)
+        filt = FilterParameters(given)
+        self.governor_parameters = GovernorParameters(given)
+        if given:
+            raise TypeError(f"ReferenceGenerator() got an unexpected keyword argument "
+                            f"{next(iter(given))!r}")
+        self.f_n, self.order, self.filtered, self.substeps = filt.f_n, filt.order, filt.filtered, filt.substeps
         self.w_n = 2.0 * math.pi * self.f_n
-        self.governor = bool(governor)
-        gov = (positive("m", m), positive("T_max", T_max), positive("g", g),
-               nonnegative("k_margin", k_margin), positive("governor_ramp", governor_ramp))
+        self.governor = self.governor_parameters.governor
         self.time_scale = 1.0
         self.warnings = []
         if self.governor and kind not in GOVERNED_KINDS:
             raise ParameterError("governor", f"retimes the smooth curves {GOVERNED_KINDS}, not "
                                              f"kind {kind!r}")
 
-        start = _Constant(self.p0, self.psi0)
-        t0 = self.t_start
-        if kind == "hover":
-            segs = [(-math.inf, start)]
-        elif kind in ("step", "yaw_step"):
-            target = _Constant(self.p1, self.psi0) if kind == "step" else _Constant(self.p0, self.psi1)
-            segs = [(-math.inf, start), (self.t_step, target)]
-        elif kind == "yaw_ramp":
-            duration = abs(self.psi1 - self.psi0) / self.yaw_rate
-            segs = [(-math.inf, start)] + [(a, f) for a, _, f in _legs(
-                t0, self.p0, self.psi0, [t0 + duration], [self.p0], [self.psi1])]
-        elif kind == "waypoints":
-            pts = parse_waypoints(waypoints)
-            yaws = [p[3] for p in pts] if len(pts[0]) == 4 else [self.psi0] * len(pts)
-            pts = [p[:3] for p in pts]
-            if str(waypoint_times).strip():
-                times = _numbers("waypoint_times", str(waypoint_times).replace(";", " "), "times")
-                if len(times) != len(pts):
-                    raise ParameterError("waypoint_times", f"has {len(times)} times for "
-                                                           f"{len(pts)} waypoints")
-                prev = t0
-                for i, t in enumerate(times):
-                    if not t > prev:
-                        raise ParameterError("waypoint_times", f"time {i + 1} ({t:g} s) is not after "
-                                             + (f"time {i} ({prev:g} s)" if i else f"t_start ({t0:g} s)"))
-                    prev = t
-            else:
-                times, t, a, ya = [], t0, self.p0, self.psi0
-                for p, y in zip(pts, yaws):
-                    t += max(math.dist(a, p) / self.speed, abs(y - ya) / self.yaw_rate)
-                    times.append(t)
-                    a, ya = p, y
-            segs = [(-math.inf, start)] + [(a, f) for a, _, f in _legs(t0, self.p0, self.psi0,
-                                                                          times, pts, yaws)]
-        elif kind == "table":
-            times, pts, yaws = load_table(table_file)
-            self.table_file = str(table_file)
-            yaws = yaws if yaws is not None else [self.psi0] * len(pts)
-            segs = [(-math.inf, start)] + [(a, f) for a, _, f in _legs(times[0], pts[0], yaws[0],
-                                                                          times[1:], pts[1:], yaws[1:])]
-        else:
-            if kind == "lemniscate":
-                sigma_end = self.laps * LAP_TIME
-                curve = _Lemniscate(0.0 if self.governor else t0,
-                                    self.psi0 if lemniscate_yaw == "fixed" else None)
-                what = "the lemniscate"
-            else:
-                curve, sigma_end = self._circle(kind, t0)
-                what = f"the {kind}"
-            if self.governor:
-                law = self._govern(curve, sigma_end, what, *gov)
-                curve = _Governed(curve, t0, law)
-                self.t_end = t0 + law.duration
-            else:
-                self.t_end = t0 + sigma_end
-            v = curve(self.t_end)
-            final = _Constant(v[:3], v[3])
-            segs = [(-math.inf, start)]
-            if self.t_end > t0:
-                segs.append((t0, curve))
-            segs.append((self.t_end, final))
+        segs = self._kind_segments(kind, _Constant(self.p0, self.psi0))
         self._funs = tuple(f for _, f in segs)
         self._breaks = tuple(a for a, _ in segs[1:])
         self._segments = [(a, b, f) for (a, f), b in zip(segs, self._breaks + (math.inf,))]
@@ -630,22 +655,108 @@ class ReferenceGenerator:
         self.reset(0.0)
 
     # ----------------------------------------------------------- kinds
+    def _kind_segments(self, kind, start):
+        """The raw reference of ``kind`` as (time it starts, regime), the first from -inf
+        (``start``: p0, psi0 held)."""
+        if kind == "hover":
+            return [(-math.inf, start)]
+        if kind in ("step", "yaw_step"):
+            sp = self.step_parameters
+            target = (_Constant(sp.p1, self.psi0) if kind == "step"
+                      else _Constant(self.p0, self.yaw_parameters.psi1))
+            return [(-math.inf, start), (sp.t_step, target)]
+        if kind == "yaw_ramp":
+            return [(-math.inf, start)] + self._yaw_ramp()
+        if kind == "waypoints":
+            return [(-math.inf, start)] + self._waypoints()
+        if kind == "table":
+            return [(-math.inf, start)] + self._table()
+        return [(-math.inf, start)] + self._curve(kind)
+
+    def _yaw_ramp(self):
+        yp, t0 = self.yaw_parameters, self.t_start
+        duration = abs(yp.psi1 - self.psi0) / yp.yaw_rate
+        return [(a, f) for a, _, f in _legs(t0, self.p0, self.psi0, [t0 + duration], [self.p0],
+                                            [yp.psi1])]
+
+    def _waypoints(self):
+        wp, t0 = self.waypoint_parameters, self.t_start
+        pts = parse_waypoints(wp.waypoints)
+        yaws = [p[3] for p in pts] if len(pts[0]) == 4 else [self.psi0] * len(pts)
+        pts = [p[:3] for p in pts]
+        if str(wp.waypoint_times).strip():
+            times = _numbers("waypoint_times", str(wp.waypoint_times).replace(";", " "), "times")
+            if len(times) != len(pts):
+                raise ParameterError("waypoint_times", f"has {len(times)} times for "
+                                                       f"{len(pts)} waypoints")
+            prev = t0
+            for i, t in enumerate(times):
+                if not t > prev:
+                    raise ParameterError("waypoint_times", f"time {i + 1} ({t:g} s) is not after "
+                                         + (f"time {i} ({prev:g} s)" if i else f"t_start ({t0:g} s)"))
+                prev = t
+        else:
+            yaw_rate = self.yaw_parameters.yaw_rate
+            times, t, a, ya = [], t0, self.p0, self.psi0
+            for p, y in zip(pts, yaws):
+                t += max(math.dist(a, p) / wp.speed, abs(y - ya) / yaw_rate)
+                times.append(t)
+                a, ya = p, y
+        return [(a, f) for a, _, f in _legs(t0, self.p0, self.psi0, times, pts, yaws)]
+
+    def _table(self):
+        table_file = self.table_parameters.table_file
+        times, pts, yaws = load_table(table_file)
+        self.table_file = str(table_file)
+        yaws = yaws if yaws is not None else [self.psi0] * len(pts)
+        return [(a, f) for a, _, f in _legs(times[0], pts[0], yaws[0], times[1:], pts[1:], yaws[1:])]
+
+    def _curve(self, kind):
+        """A lemniscate, circle or helix from t_start (retimed by the governor when it is
+        on), then its final point held."""
+        t0 = self.t_start
+        if kind == "lemniscate":
+            lp = self.lemniscate_parameters
+            sigma_end = lp.laps * LAP_TIME
+            curve = _Lemniscate(0.0 if self.governor else t0,
+                                self.psi0 if lp.lemniscate_yaw == "fixed" else None)
+            what = "the lemniscate"
+        else:
+            curve, sigma_end = self._circle(kind, t0)
+            what = f"the {kind}"
+        if self.governor:
+            law = self._govern(curve, sigma_end, what)
+            curve = _Governed(curve, t0, law)
+            self.t_end = t0 + law.duration
+        else:
+            self.t_end = t0 + sigma_end
+        v = curve(self.t_end)
+        final = _Constant(v[:3], v[3])
+        segs = []
+        if self.t_end > t0:
+            segs.append((t0, curve))
+        segs.append((self.t_end, final))
+        return segs
+
     def _circle(self, kind, t0):
-        if kind == "circle" and self.climb_rate != 0.0:
-            raise ParameterError("climb_rate", f"a circle does not climb, got {self.climb_rate} m/s "
+        cp = self.circle_parameters
+        if kind == "circle" and cp.climb_rate != 0.0:
+            raise ParameterError("climb_rate", f"a circle does not climb, got {cp.climb_rate} m/s "
                                                "(kind 'helix' does)")
-        w, ph = self.omega, self.phase0
+        w, ph = cp.omega, cp.phase0
         heading = None
-        if self.yaw_mode == "heading":
+        if cp.yaw_mode == "heading":
             off = math.copysign(0.5 * math.pi, w)
             heading = off + 2.0 * math.pi * round((self.psi0 - (ph + off)) / (2.0 * math.pi))
         t_curve = 0.0 if self.governor else t0
-        return (_Circle(t_curve, self.centre, self.radius, w, self.climb_rate, ph, self.psi0, heading),
-                self.turns * 2.0 * math.pi / abs(w))
+        return (_Circle(t_curve, cp.centre, cp.radius, w, cp.climb_rate, ph, self.psi0, heading),
+                cp.turns * 2.0 * math.pi / abs(w))
 
-    def _govern(self, curve, sigma_end, what, m, T_max, g, k_margin, ramp):
+    def _govern(self, curve, sigma_end, what):
         """The time law of the governor (module docstring) for ``curve`` (path time 0 ..
         ``sigma_end``)."""
+        gp = self.governor_parameters
+        m, T_max, g, k_margin, ramp = gp.m, gp.T_max, gp.g, gp.k_margin, gp.governor_ramp
         A = T_max / m - k_margin                     # largest ||g e3 - p_d''|| allowed
         if not A > g:
             raise ParameterError("k_margin", f"leaves T_max/m - k_margin = {A:.6g} m/s2, not above "
