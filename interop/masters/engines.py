@@ -1,0 +1,39 @@
+"""The engines by name: how to run each (:data:`ENGINES`), the co-simulation algorithms it
+has (:data:`ENGINE_ALGORITHMS`), and whether it loads here (:func:`engine_available`)."""
+from __future__ import annotations
+
+from . import container, ecos, libcosim
+from .container import run_container
+from .ecos import run_ecos
+from .libcosim import run_libcosim
+
+ENGINES = {"libcosim": run_libcosim, "ecos": run_ecos, "container": run_container}
+#: the co-simulation algorithms of each engine
+ENGINE_ALGORITHMS = {"libcosim": libcosim.ALGORITHMS, "ecos": ecos.ALGORITHMS,
+                     "container": container.ALGORITHMS}
+
+
+#: how to install an engine that is missing (they come with quadfmu's test extras)
+ENGINE_INSTALL = {
+    "libcosim": "pip install 'quadfmu[test]' (or: pip install libcosimpy)",
+    "ecos": "pip install 'quadfmu[test]' (or: pip install ecospy) and apt-get install libtbb12",
+}
+
+
+def engine_available(engine: str) -> tuple[bool, str]:
+    """Whether the engine's Python package and native libraries load here, and why not."""
+    try:
+        if engine == "libcosim":
+            import libcosimpy.CosimExecution  # noqa: F401
+            from libcosimpy._internal import libcosimc
+            libcosimc()
+        elif engine == "ecos":
+            import ecospy.EcosSimulation  # noqa: F401
+        elif engine == "container":
+            import fmu_manipulation_toolbox.assembly  # noqa: F401
+        else:
+            return False, f"unknown engine {engine!r}"
+    except (ImportError, OSError) as e:
+        hint = f"; install it with: {ENGINE_INSTALL[engine]}" if engine in ENGINE_INSTALL else ""
+        return False, f"{type(e).__name__}: {e}{hint}"
+    return True, ""
