@@ -15,17 +15,16 @@ prints for it.
 """
 from __future__ import annotations
 
-import argparse
 import copy
 import importlib
-import numbers
+import os
 import tempfile
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from quadfmu.orchestrator import ScenarioError
 from quadfmu.orchestrator import command as engine
-from quadfmu.orchestrator.command import UsageError, model_resolver, resolve_scenario_path
+from quadfmu.orchestrator.command import UsageError, models, resolve_scenario_path
 from quadfmu.orchestrator.reader import load_scenario as _read_scenario
 from quadfmu.orchestrator.reader import parse_scenario as _parse_scenario
 
@@ -44,14 +43,14 @@ class InputError(ValueError):
 # --------------------------------------------------------------------------- the application
 
 
-def scenarios_dir():
-    """The folder of the shipped scenarios: ``./scenarios`` when it exists (a clone of the
-    repository), else the installed ones."""
-    local = Path("scenarios")
-    if local.is_dir():
-        return local
-    from importlib import resources
-    return resources.files("quadfmu.scenarios")
+def scenarios_dir() -> Path:
+    """The folder of the shipped scenarios, whatever folder a script or the command line
+    runs in. It is found without importing the data package ``quadfmu.scenarios``: an
+    imported subpackage of that name would take the place of :func:`scenarios` as the
+    attribute ``quadfmu.scenarios``."""
+    import importlib.util
+    spec = importlib.util.find_spec("quadfmu.scenarios")
+    return Path(next(iter(spec.submodule_search_locations)))
 
 
 def scenarios() -> list[str]:
@@ -92,8 +91,7 @@ def slave_classes() -> dict[str, type]:
 
 
 def _resolver(in_process: bool, fmu_dir) -> Mapping[str, Any]:
-    ns = argparse.Namespace(in_process=in_process, fmu_dir=None if fmu_dir is None else Path(fmu_dir))
-    return model_resolver(ns, built_fmus, slave_classes)
+    return models(in_process, fmu_dir, built_fmus, slave_classes)
 
 
 def _one_line(e: BaseException) -> InputError:
@@ -310,12 +308,16 @@ def _check_variables(spec) -> None:
 
 
 def load_scenario(name_or_path, **overrides) -> Scenario:
-    """The scenario of a file, or of a shipped scenario's name (``"lemniscate"``; see
-    :func:`scenarios`), with ``overrides`` applied: ``stop_time``, ``step_size``,
-    ``algorithm``, ``variants`` (the variants to run) and FMU parameters by name
-    (``**{"plant.m": 0.6}``, or ``plant__m=0.6``). Raises :class:`InputError` for a
-    scenario that does not exist or does not parse and for a bad override."""
-    path = resolve_scenario_path(str(name_or_path), scenarios_dir())
+    """The scenario of a shipped scenario's name (``"lemniscate"``; see :func:`scenarios`),
+    else of a file (a ``Path``, or a string with a folder or ``.toml``), with ``overrides``
+    applied: ``stop_time``, ``step_size``, ``algorithm``, ``variants`` (the variants to run)
+    and FMU parameters by name (``**{"plant.m": 0.6}``, or ``plant__m=0.6``). Raises
+    :class:`InputError` for a scenario that does not exist or does not parse and for a bad
+    override."""
+    if isinstance(name_or_path, os.PathLike):
+        path = Path(name_or_path)
+    else:
+        path = resolve_scenario_path(str(name_or_path), scenarios_dir())
     try:
         sc = Scenario(_read_scenario(path))
     except ScenarioError as e:
@@ -522,48 +524,6 @@ class SweepRows(list):
         return self.result.passed
 
 
-def _items(kind: str, spec) -> list[str]:
-    """Design axes as the command line's NAME=SPEC items, from a dict (name -> text, list
-    of values or one value) or a list of such items."""
-    if spec is None:
-        return []
-    if isinstance(spec, str):
-        return [spec]
-    if not isinstance(spec, Mapping):
-        return [str(s) for s in spec]
-
-    def show(v: Any) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, numbers.Integral):
-            return str(int(v))
-        if isinstance(v, numbers.Real):
-            return repr(float(v))
-        text = str(v)
-        return f'"{text}"' if '"' not in text else f"'{text}'"
-    out = []
-    for name, value in spec.items():
-        if isinstance(value, str):
-            out.append(f"{name}={value}")
-        elif kind == "grid" and (isinstance(value, (list, tuple)) or hasattr(value, "tolist")):
-            values = list(value)
-            out.append(f"{name}=[{', '.join(show(v) for v in values)}]")
-        else:
-            out.append(f"{name}={show(value)}")
-    return out
-
-
-def _sweep_args(sc: Scenario, **options) -> argparse.Namespace:
-    """The options of ``quadfmu sweep`` (their defaults from its parser) with ``options``."""
-    from quadfmu.orchestrator.sweep import command as sweep_command
-    p = argparse.ArgumentParser(add_help=False)
-    sweep_command.configure(p)
-    args = p.parse_args([str(sc.path or sc.file)])
-    for k, v in options.items():
-        setattr(args, k, v)
-    return args
-
-
 def sweep(scenario, grid=None, sample=None, *, samples: int | None = None, seed: int | None = None,
           tie=None, workers: int | None = None, dask: str | None = None, out=None,
           resume: bool = False, overwrite: bool = False, plots: bool = True,
@@ -571,38 +531,30 @@ def sweep(scenario, grid=None, sample=None, *, samples: int | None = None, seed:
           progress: bool = False, echo: Callable[[str], None] | None = None) -> SweepRows:
     """Run a scenario over a design of parameter values, as ``quadfmu sweep`` does, and
     return its rows. ``grid`` maps a name (``"fmu.parameter"`` or ``"variant"``) to a list of
-    values or a range text (``"0.5:0.6:5"``, ``"log:1e-3:1e-1:5"``); ``sample`` maps a name to
-    a distribution (``"uniform(-1, 1)"``, ``"normal(0, 0.1)"``), drawn ``samples`` times with
-    ``seed``; ``tie`` maps a parameter to the axis whose value it takes. The scenario's
-    ``[sweep]`` table is the design's start, as on the command line. The runs go to
-    ``workers`` processes (default: one per core; 1: this process; a script with more must
-    call this under ``if __name__ == "__main__":``) or to a Dask cluster (``dask="local"`` or
-    a scheduler's address). Rows go to ``out`` (default ``out/<scenario>-sweep``) as each run
-    ends; ``resume`` keeps the rows there, ``overwrite`` starts again. Raises
-    :class:`InputError` on bad input, before any run."""
+    values (taken as they are: numbers, booleans, strings), one value, or a range text
+    (``"0.5:0.6:5"``, ``"log:1e-3:1e-1:5"``); ``sample`` maps a name to a distribution
+    (``"uniform(-1, 1)"``, ``"normal(0, 0.1)"``), drawn ``samples`` times with ``seed``;
+    ``tie`` maps a parameter to the axis whose value it takes; ``map`` names the two axes of
+    the pass/fail map, ``color`` its metric. The scenario's ``[sweep]`` table is the design's
+    start, as on the command line. The runs go to ``workers`` processes (default: one per
+    core; 1: this process; a script with more must call this under ``if __name__ ==
+    "__main__":``) or to a Dask cluster (``dask="local"`` or a scheduler's address). Rows go
+    to ``out`` (default ``out/<scenario>-sweep``) as each run ends; ``resume`` keeps the rows
+    there, ``overwrite`` starts again. Raises :class:`InputError` on bad input, before any
+    run."""
     from quadfmu.orchestrator.sweep import command as sweep_command
+    from quadfmu.orchestrator.sweep.design import design_of
 
     sc = _scenario(scenario)
-    args = _sweep_args(sc, grid=_items("grid", grid), sample=_items("sample", sample), samples=samples,
-                       seed=seed, tie=_items("tie", tie), workers=workers, dask=dask,
-                       out=None if out is None else Path(out), resume=resume, overwrite=overwrite,
-                       no_plots=not plots, algorithm=algorithm,
-                       fmu_dir=None if fmu_dir is None else Path(fmu_dir),
-                       map=map if map is None or isinstance(map, str) else ",".join(map), color=color)
-    return _sweep(sc, args, progress=progress, echo=echo)
-
-
-def _sweep(sc: Scenario, args: argparse.Namespace, progress: bool = True,
-           echo: Callable[[str], None] | None = None) -> SweepRows:
-    """The sweep of ``args`` (``quadfmu sweep``'s options) over the scenario ``sc``."""
-    from quadfmu.orchestrator.sweep import command as sweep_command
-
     b = _builder()
     compiled = b.use_compiled_models() == "compiled"
     try:
-        result = sweep_command.execute(
-            args, lambda a: _resolver(False, a.fmu_dir), scenario=sc.spec, echo=echo,
-            progress=progress, worker_init=b.use_compiled_models if compiled else None)
+        design = design_of(grid=grid, sample=sample, tie=tie, samples=samples, seed=seed,
+                           map_axes=map, color=color)
+        result = sweep_command.sweep_scenario(
+            sc.spec, design, lambda: _resolver(False, fmu_dir), out=out, workers=workers, dask=dask,
+            resume=resume, overwrite=overwrite, plots=plots, algorithm=algorithm,
+            worker_init=b.use_compiled_models if compiled else None, echo=echo, progress=progress)
     except Exception as e:
         line = sweep_command.bad_input_line(e)
         if line is None:

@@ -84,7 +84,14 @@ def _resolver(args):
 
 def _sweep(args: argparse.Namespace) -> int:
     def execute():
-        return api._sweep(api.load_scenario(args.scenario), args, echo=print).result
+        scenario = api.load_scenario(args.scenario)
+        if args.out is None:           # known before the runs: an interrupted sweep names it
+            args.out = sweep.default_out(scenario)
+        return api.sweep(scenario, grid=args.grid, sample=args.sample, samples=args.samples,
+                         seed=args.seed, tie=args.tie, workers=args.workers, dask=args.dask,
+                         out=args.out, resume=args.resume, overwrite=args.overwrite,
+                         plots=not args.no_plots, algorithm=args.algorithm, fmu_dir=args.fmu_dir,
+                         map=args.map, color=args.color, progress=True, echo=print).result
     return sweep.run(args, None, execute=execute, one_line=(api.InputError,))
 
 

@@ -21,7 +21,7 @@ from .reader import read_scenario_data
 from .schema import ScenarioError
 
 __all__ = ["Command", "UsageError", "LazyModels", "fmu_dir_models", "find_scenarios",
-           "resolve_scenario_path", "add_model_options", "model_resolver", "configure_run",
+           "resolve_scenario_path", "add_model_options", "model_resolver", "models", "configure_run",
            "run_command", "bad_input_line", "list_command", "dispatch", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -73,13 +73,14 @@ def find_scenarios(folder) -> list[Any]:
 
 
 def resolve_scenario_path(arg: str, folder=None) -> Path:
-    """A path, or the name of a scenario in ``folder``."""
+    """The scenario file ``arg`` names: by its name (``lemniscate``, no folder and no
+    ``.toml``) a scenario of ``folder`` (an application's shipped scenarios) when it has one,
+    else the path ``arg``, whatever folder the command runs in."""
     p = Path(arg)
-    if p.is_file() or p.suffix == ".toml" or "/" in arg or folder is None:
-        return p
-    cand = folder / f"{arg}.toml"
-    if cand.is_file():
-        return Path(str(cand))
+    if folder is not None and p.suffix != ".toml" and p.name == arg:
+        cand = folder / f"{arg}.toml"
+        if cand.is_file():
+            return Path(str(cand))
     return p
 
 
@@ -95,14 +96,20 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
 
 def model_resolver(args: argparse.Namespace, fmus: Callable[[], Mapping[str, Any]],
                    classes: Callable[[], Mapping[str, Any]]) -> Mapping[str, Any]:
-    """What the options of :func:`add_model_options` ask for: the FMUs of a folder, the
-    application's FMUs (``fmus()``, asked when first needed) or its slave classes."""
-    if getattr(args, "in_process", False):
-        if getattr(args, "fmu_dir", None) is not None:
+    """What the options of :func:`add_model_options` ask for (see :func:`models`)."""
+    return models(getattr(args, "in_process", False), getattr(args, "fmu_dir", None), fmus, classes)
+
+
+def models(in_process: bool, fmu_dir, fmus: Callable[[], Mapping[str, Any]],
+           classes: Callable[[], Mapping[str, Any]]) -> Mapping[str, Any]:
+    """How model names resolve: to the FMUs of the folder ``fmu_dir``, to the application's
+    FMUs (``fmus()``, asked when first needed), or with ``in_process`` to its slave classes."""
+    if in_process:
+        if fmu_dir is not None:
             raise UsageError("--in-process and --fmu-dir exclude each other")
         return LazyModels(classes)
-    if getattr(args, "fmu_dir", None) is not None:
-        return fmu_dir_models(args.fmu_dir)
+    if fmu_dir is not None:
+        return fmu_dir_models(Path(fmu_dir))
     return LazyModels(fmus)
 
 

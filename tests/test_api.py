@@ -207,6 +207,43 @@ def test_a_sweep_of_the_api_gives_the_rows_of_the_command_line(sweep_fmu_dir, tm
     assert not (tmp_path / "bad").exists()
 
 
+def test_a_sweep_takes_python_values_as_they_are(sweep_fmu_dir, tmp_path):
+    """A String value that holds both kinds of quote and a comma, given in a list, is one
+    value of the axis and reaches its run as written (no text of it is parsed); numpy
+    numbers are numbers."""
+    labels = ['say "hi", it\'s', "plain"]
+    rows = quadfmu.sweep(PROBE, grid={"probe.label": labels, "probe.gain": np.array([1.0, 2.0]),
+                                      "probe.offset": 0.0},
+                         samples=1, workers=1, fmu_dir=sweep_fmu_dir, out=tmp_path / "q", plots=False)
+    assert sorted((r["probe.label"], r["probe.gain"]) for r in rows) == \
+        sorted((lab, g) for lab in labels for g in (1.0, 2.0))
+    assert all(r["status"] == "completed" for r in rows)
+    with open(tmp_path / "q" / "runs.csv") as f:
+        assert sorted({r["probe.label"] for r in csv.DictReader(f)}) == sorted(labels)
+    with pytest.raises(quadfmu.InputError, match=r"^quadfmu sweep: --grid probe.gain=\[<object .*expected a number, true/false or a string$"):
+        quadfmu.sweep(PROBE, grid={"probe.gain": [object()]}, workers=1, fmu_dir=sweep_fmu_dir,
+                      out=tmp_path / "bad")
+
+
+def test_a_shipped_scenario_is_found_by_its_name_whatever_the_working_folder(tmp_path, monkeypatch, capsys):
+    """A folder with its own scenarios/lemniscate.toml and a file named lemniscate: the name
+    gives the shipped scenario, and the shipped list (quadfmu.scenarios stays the function
+    after the shipped folder was looked up); a path gives the file."""
+    shipped = quadfmu.api.scenarios_dir() / "lemniscate.toml"
+    local = tmp_path / "scenarios" / "lemniscate.toml"
+    local.parent.mkdir()
+    local.write_text(f'extends = "{shipped}"\n[scenario]\ndescription = "a local copy"\n')
+    (tmp_path / "lemniscate").write_text(local.read_text())
+    monkeypatch.chdir(tmp_path)
+    sc = quadfmu.load_scenario("lemniscate")
+    assert sc.path.resolve() == shipped.resolve() and sc.description != "a local copy"
+    assert "waypoints" in quadfmu.scenarios() and "waypoints" in quadfmu.scenarios()
+    assert quadfmu.load_scenario("scenarios/lemniscate.toml").description == "a local copy"
+    assert quadfmu.load_scenario(Path("lemniscate")).description == "a local copy"
+    assert cli.main(["list"]) == 0
+    assert "waypoints" in capsys.readouterr().out
+
+
 def test_build_passes_its_options_to_the_builder(tmp_path, monkeypatch):
     from quadfmu.fmus.loader.runtime import RuntimeUnavailable
     calls = []

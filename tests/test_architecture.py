@@ -147,6 +147,12 @@ def test_nothing_but_the_entry_point_imports_the_command_line():
     assert users == []
 
 
+def test_the_api_stands_on_no_command_line():
+    """quadfmu.api builds what it runs from Python values; the command line parses its
+    arguments into calls of it, not the other way round."""
+    assert "argparse" not in _imports("quadfmu.api", MODULES["quadfmu.api"])
+
+
 def test_the_rules_can_fail(tmp_path):
     """A plant module that imports the engine and numpy, and an FMU runtime module that
     imports numpy, are each caught."""

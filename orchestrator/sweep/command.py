@@ -30,7 +30,8 @@ from .engines import DaskLost, DaskUnavailable, DaskUnreachable, EngineError, im
 from .rows import RowFileError
 from .runner import OutputExists, default_workers, prepare_sweep, run_sweep
 
-__all__ = ["configure", "run", "execute", "finish", "bad_input_line", "read_file_design"]
+__all__ = ["configure", "run", "execute", "sweep_scenario", "default_out", "finish", "bad_input_line",
+           "read_file_design"]
 
 EXIT_OK, EXIT_NOT_EXECUTED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -100,36 +101,56 @@ def bad_input_line(e: BaseException) -> str | None:
 def execute(args: argparse.Namespace, resolver_factory: Callable[[argparse.Namespace], Any],
             worker_init: Callable[[], Any] | None = None, scenario=None,
             echo: Callable[[str], None] | None = print, progress: bool = True):
-    """The sweep that ``args`` describes, run: its ``SweepResult``. ``scenario`` is the
-    scenario to sweep (default: read from ``args.scenario``); ``echo`` gets the lines about
-    the design before the runs. Raises on bad input (see :func:`bad_input_line`), EngineError
-    when runs could not be started, KeyboardInterrupt; sets ``args.out`` to the output folder
-    as soon as it is known."""
-    if args.workers is not None and args.workers < 1:
-        raise DesignError("--workers", f"must be >= 1, got {args.workers}")
+    """The sweep that ``args`` (this command's options) describes, run by
+    :func:`sweep_scenario`: its ``SweepResult``. ``scenario`` is the scenario to sweep
+    (default: read from ``args.scenario``). Raises as :func:`sweep_scenario` does; sets
+    ``args.out`` to the output folder before the runs."""
     if scenario is None:
         scenario = load_scenario(args.scenario)
-    design = merge_designs(read_file_design(scenario), parse_cli_design(
-        grid=args.grid, sample=args.sample, tie=args.tie, samples=args.samples,
-        seed=args.seed, map_axes=args.map, color=args.color))
-    if args.seed is not None and args.seed < 0:
-        raise DesignError("--seed", f"must be >= 0, got {args.seed}")
+    design = parse_cli_design(grid=args.grid, sample=args.sample, tie=args.tie, samples=args.samples,
+                              seed=args.seed, map_axes=args.map, color=args.color)
+    if args.out is None:
+        args.out = default_out(scenario)
+    return sweep_scenario(scenario, design, lambda: resolver_factory(args), out=args.out,
+                          workers=args.workers, dask=args.dask, resume=args.resume,
+                          overwrite=args.overwrite, plots=not args.no_plots, algorithm=args.algorithm,
+                          worker_init=worker_init, echo=echo, progress=progress)
+
+
+def default_out(scenario) -> Path:
+    """Where a sweep of ``scenario`` writes by default: out/<scenario name>-sweep."""
+    return Path("out") / f"{scenario.name}-sweep"
+
+
+def sweep_scenario(scenario, design, resolver_factory: Callable[[], Any], *, out=None,
+                   workers: int | None = None, dask: str | None = None, resume: bool = False,
+                   overwrite: bool = False, plots: bool = True, algorithm: str | None = None,
+                   worker_init: Callable[[], Any] | None = None,
+                   echo: Callable[[str], None] | None = None, progress: bool = True):
+    """Sweep ``scenario`` over the design of its [sweep] table with ``design`` on top (an
+    axis of the same name replaces the file's): its ``SweepResult``. ``resolver_factory()``
+    gives the resolver of the model names (asked once the design is known to be good);
+    ``out`` is the output folder (default: :func:`default_out`); ``echo`` gets the lines
+    about the design before the runs. Raises on bad input (see :func:`bad_input_line`)
+    before anything runs, EngineError when runs could not be started, KeyboardInterrupt."""
+    if workers is not None and workers < 1:
+        raise DesignError("--workers", f"must be >= 1, got {workers}")
+    if design.seed is not None and design.seed < 0:
+        raise DesignError("--seed", f"must be >= 0, got {design.seed}")
+    design = merge_designs(read_file_design(scenario), design)
     if not design.axes:
         raise DesignError(scenario.file, "no design: give --grid or --sample, or a [sweep] "
                                          "table in the scenario")
-    if args.dask is not None:
+    if dask is not None:
         import_dask()           # the install hint before the FMUs are built
-    resolver = resolver_factory(args)
-    prep = prepare_sweep(scenario, design, resolver, algorithm=args.algorithm)
-    if args.out is None:
-        args.out = Path("out") / f"{scenario.name}-sweep"
+    prep = prepare_sweep(scenario, design, resolver_factory(), algorithm=algorithm)
+    out = Path(out) if out is not None else default_out(scenario)
     if echo is not None:
         echo(f"{scenario.file}: {len(prep.points)} runs")
         for line in prep.design.describe():
             echo(f"  {line}")
-    return run_sweep(prep, args.out, workers=args.workers, dask=args.dask, resume=args.resume,
-                     overwrite=args.overwrite, plots=not args.no_plots, worker_init=worker_init,
-                     progress=progress)
+    return run_sweep(prep, out, workers=workers, dask=dask, resume=resume, overwrite=overwrite,
+                     plots=plots, worker_init=worker_init, progress=progress)
 
 
 def run(args: argparse.Namespace, resolver_factory: Callable[[argparse.Namespace], Any],

@@ -30,6 +30,8 @@ import hashlib
 import itertools
 import json
 import math
+import numbers
+import os
 import re
 import zlib
 from dataclasses import dataclass, field
@@ -43,7 +45,7 @@ from quadfmu.orchestrator.resolve import Variable
 from quadfmu.orchestrator.units import model_info_from_fmu
 
 __all__ = ["Axis", "Tie", "Design", "Point", "DesignError", "parse_grid_spec",
-           "parse_sample_spec", "parse_cli_design", "parse_file_design", "merge_designs",
+           "parse_sample_spec", "parse_cli_design", "design_of", "parse_file_design", "merge_designs",
            "ModelVariables", "read_model_variables", "check_design", "DISTRIBUTIONS",
            "VARIANT_AXIS"]
 
@@ -481,6 +483,93 @@ def parse_cli_design(grid: Iterable[str] = (), sample: Iterable[str] = (),
             raise DesignError("--map", f"expected two axes X,Y, got {map_axes!r}")
         d.map_axes = (parts[0], parts[1])
     return d
+
+
+def design_of(grid: Any = None, sample: Any = None, tie: Any = None, samples: int | None = None,
+              seed: int | None = None, map_axes: Any = None, color: str | None = None) -> Design:
+    """The design of Python values. ``grid`` maps a name (``"fmu.parameter"`` or
+    ``"variant"``) to a list of values (taken as they are, as a TOML array's are), one value,
+    or a range text (``"a:b:n"``, ``"log:a:b:n"``, ``"[v1, v2]"``); ``sample`` maps a name to
+    a distribution text (``"uniform(-1, 1)"``); ``tie`` maps a parameter to the axis whose
+    value it takes; ``map_axes`` is two axis names (or ``"X,Y"``). ``grid``, ``sample`` and
+    ``tie`` may each be the command line's ``NAME=SPEC`` items instead (a string or a list of
+    strings), read as :func:`parse_cli_design` reads them. A problem is a DesignError that
+    names the item as the command line's option would (``--grid NAME=VALUES``)."""
+    def items(given: Any) -> list[str]:
+        if given is None or isinstance(given, Mapping):
+            return []
+        return [given] if isinstance(given, str) else [str(x) for x in given]
+
+    axes = None
+    if map_axes is not None and not isinstance(map_axes, str):
+        axes = [str(a) for a in map_axes]
+        if len(axes) != 2:
+            raise DesignError("--map", f"expected two axes X,Y, got {map_axes!r}")
+        map_axes = None
+    d = parse_cli_design(grid=items(grid), sample=items(sample), tie=items(tie), samples=samples,
+                         seed=seed, map_axes=map_axes, color=color)
+    if axes is not None:
+        d.map_axes = (axes[0], axes[1])
+    for name, value in (grid.items() if isinstance(grid, Mapping) else ()):
+        where = f"--grid {name}={_text(value)}"
+        d.grid.append(Axis(_check_name(str(name), where), "grid", where,
+                           values=parse_grid_spec(_plain(value, where), where)))
+    for name, value in (sample.items() if isinstance(sample, Mapping) else ()):
+        where = f"--sample {name}={_text(value)}"
+        dist, args = parse_sample_spec(value, where)
+        d.random.append(Axis(_check_name(str(name), where), "random", where, dist=dist, args=args))
+    for target, source in (tie.items() if isinstance(tie, Mapping) else ()):
+        where = f"--tie {target}={_text(source)}"
+        if not isinstance(source, str):
+            raise DesignError(where, "expected the name of an axis, such as \"plant.m\"")
+        d.ties.append(Tie(_check_name(str(target), where), _check_name(source, where), where))
+    return d
+
+
+def _plain(value: Any, where: str) -> Any:
+    """A grid axis's Python value as TOML would give it: a range text as it is, a list (a
+    tuple, a numpy array) of plain numbers, booleans and strings, or one such value."""
+    if isinstance(value, str):
+        return value
+    if _is_sequence(value):
+        return [_plain_value(v, where) for v in list(value)]
+    return _plain_value(value, where)
+
+
+def _is_sequence(value: Any) -> bool:
+    """A list, a tuple or a numpy array of one dimension or more."""
+    return isinstance(value, (list, tuple)) or getattr(value, "ndim", 0) > 0
+
+
+def _plain_value(v: Any, where: str) -> Any:
+    if hasattr(v, "item") and not isinstance(v, (str, bytes)):      # a numpy scalar
+        v = v.item()
+    if isinstance(v, (bool, str)):
+        return v
+    if isinstance(v, numbers.Integral):
+        return int(v)
+    if isinstance(v, numbers.Real):
+        return float(v)
+    if isinstance(v, os.PathLike):
+        return os.fspath(v)
+    raise DesignError(where, f"{v!r}: expected a number, true/false or a string")
+
+
+def _text(value: Any) -> str:
+    """An item's value as a message shows it."""
+    if isinstance(value, str):
+        return value
+    if _is_sequence(value):
+        return "[" + ", ".join(_text_value(v) for v in list(value)) + "]"
+    return _text_value(value)
+
+
+def _text_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)
+    return repr(v.item() if hasattr(v, "item") else v)
 
 
 def _flatten(table: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
