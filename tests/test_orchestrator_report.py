@@ -230,16 +230,24 @@ def test_cli_discard_keeps_results_and_exits_1(tmp_path, fx_fmus):
     assert doc["failure"]["fmu"] == "st" and doc["failure"]["status"] == "fmi2Discard"
 
 
-def test_cli_list(tmp_path):
+def test_cli_list(tmp_path, capsys):
+    """The engine's list of a folder: one line per scenario with its description, an
+    unreadable file said so. `quadfmu list` lists the shipped scenarios, also in a folder that
+    has a scenarios/ of its own."""
+    from quadfmu import api
+    from quadfmu.orchestrator.command import list_command
+
     d = tmp_path / "scenarios"
     d.mkdir()
     (d / "alpha.toml").write_text('[scenario]\ndescription = "first one"\nstep_size = 0.1\nstop_time = 1\n')
     (d / "beta.toml").write_text("[scenario\n")
-    r = run_cli("list", cwd=tmp_path)
-    assert r.returncode == 0
-    lines = r.stdout.splitlines()
+    assert list_command(None, d) == 0
+    lines = capsys.readouterr().out.splitlines()
     assert lines[0].split() == ["alpha", "first", "one"]
     assert lines[1].startswith("beta") and "unreadable" in lines[1]
+    r = run_cli("list", cwd=tmp_path)
+    assert r.returncode == 0
+    assert [line.split()[0] for line in r.stdout.splitlines()] == api.scenarios()
 
 
 def fake_build_module(fx_fmus, fx_classes, calls):
