@@ -25,7 +25,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 from quadfmu.orchestrator import ScenarioError
 from quadfmu.orchestrator import command as engine
 from quadfmu.orchestrator.command import UsageError, models, resolve_scenario_path
-from quadfmu.orchestrator.reader import load_scenario as _read_scenario
+from quadfmu.orchestrator.reader import read_scenario as _read_scenario
 from quadfmu.orchestrator.reader import parse_scenario as _parse_scenario
 
 __all__ = ["InputError", "Scenario", "Result", "SweepRows", "load_scenario", "run", "sweep", "build",
@@ -119,7 +119,8 @@ class Scenario:
 
     @property
     def spec(self):
-        """The engine's scenario (``quadfmu.orchestrator.Scenario``) with the changes applied."""
+        """The engine's description of the scenario (``quadfmu.orchestrator.ScenarioSpec``),
+        with the changes applied."""
         return self._spec
 
     @property

@@ -120,7 +120,7 @@ def worker(scenario: Path, build_kind: str, split: bool) -> dict:
     """One FMI run and one in-process run of the scenario with one build of the models (this
     process must not have imported them yet), and with ``split`` an instrumented run."""
     from quadfmu.fmus import build, compile as _compile
-    from quadfmu.orchestrator import load_scenario, run_scenario
+    from quadfmu.orchestrator import read_scenario, run_scenario
 
     if build_kind == "pure":
         os.environ[_compile.PURE_ENV] = "1"
@@ -137,7 +137,7 @@ def worker(scenario: Path, build_kind: str, split: bool) -> dict:
         out["sim_s"] = r.sim_s - r.start_time
         out["steps"] = r.steps
     if split:
-        sc = load_scenario(scenario)
+        sc = read_scenario(scenario)
         accs: dict[str, dict] = {}
         timed = {}
         for inst, spec in sc.fmus.items():

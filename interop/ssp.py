@@ -326,9 +326,9 @@ def export_ssp(scenario, out, resolver=None, variant: str | None = None,
     the default experiment to that many steps."""
     import dataclasses
 
-    from quadfmu.orchestrator import Scenario, load_scenario, prepare_system
+    from quadfmu.orchestrator import ScenarioSpec, read_scenario, prepare_system
 
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    sc = scenario if isinstance(scenario, ScenarioSpec) else read_scenario(scenario)
     if n_steps is not None:
         if not 0 < int(n_steps) <= sc.n_steps:
             raise ValueError(f"n_steps must be in 1 .. {sc.n_steps}, got {n_steps}")
@@ -518,10 +518,10 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 def command(args: argparse.Namespace, fmus, scenarios=None) -> int:
     """``export-ssp``: ``fmus()`` gives the model name -> .fmu path of the application."""
-    from quadfmu.orchestrator import load_scenario
+    from quadfmu.orchestrator import read_scenario
     from quadfmu.orchestrator.command import UsageError, model_resolver, resolve_scenario_path
 
-    sc = load_scenario(resolve_scenario_path(args.scenario, scenarios))
+    sc = read_scenario(resolve_scenario_path(args.scenario, scenarios))
     if args.variant is not None and args.variant not in sc.variants:
         raise UsageError(f"{sc.file}: unknown variant {args.variant!r}")
     if args.system_connectors and args.no_system_connectors:

@@ -16,10 +16,10 @@ Modules: ``schema`` (what a scenario describes), ``reader`` (TOML into the schem
 """
 from .master import Plan, Session, prepare_system, run_scenario, run_system
 from .ordering import stepping_order
-from .reader import load_scenario, parse_scenario
+from .reader import read_scenario, parse_scenario
 from .results import RunResult, RunStatus, VariantsResult
-from .schema import Scenario, ScenarioError
+from .schema import ScenarioSpec, ScenarioError
 
-__all__ = ["ScenarioError", "Scenario", "load_scenario", "parse_scenario", "RunResult", "RunStatus",
+__all__ = ["ScenarioError", "ScenarioSpec", "read_scenario", "parse_scenario", "RunResult", "RunStatus",
            "VariantsResult", "Plan", "Session", "run_scenario", "stepping_order", "prepare_system",
            "run_system"]

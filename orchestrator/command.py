@@ -129,9 +129,9 @@ def run_command(args: argparse.Namespace, resolver: Mapping[str, Any], scenarios
     """``run``: run a scenario, print its summary, write its results."""
     from . import outputs
     from .master import run_scenario
-    from .reader import load_scenario
+    from .reader import read_scenario
 
-    scenario = load_scenario(resolve_scenario_path(args.scenario, scenarios))
+    scenario = read_scenario(resolve_scenario_path(args.scenario, scenarios))
     out_dir = args.out if args.out is not None else Path("out") / scenario.name
     result = run_scenario(scenario, resolver=resolver, out_dir=out_dir, algorithm=args.algorithm,
                           in_process=args.in_process, variants=args.variant,

@@ -80,9 +80,9 @@ from .resolve import ModelInfo, ResolvedSystem, Variable, resolve_system
 from . import metrics as _metrics
 from .fmi2 import status_name
 from .results import RunResult, RunStatus, VariantsResult
-from .schema import ALGORITHMS, FmuSpec, Scenario, ScenarioError
+from .schema import ALGORITHMS, FmuSpec, ScenarioSpec, ScenarioError
 from .units import FmuUnit, InProcessUnit, Unit, UnitError, model_info_from_class, model_info_from_fmu
-from .reader import load_scenario
+from .reader import read_scenario
 
 __all__ = ["RunResult", "VariantsResult", "Plan", "Session", "run_scenario", "run_system",
            "prepare_system", "stepping_order", "Resolver"]
@@ -168,7 +168,7 @@ def _is_slave_class(obj: Any) -> bool:
     return isinstance(obj, type) and issubclass(obj, Fmi2Slave)
 
 
-def resolve_fmus(scenario: Scenario, fmus: Mapping[str, FmuSpec], resolver: Resolver | None,
+def resolve_fmus(scenario: ScenarioSpec, fmus: Mapping[str, FmuSpec], resolver: Resolver | None,
                  in_process: bool) -> dict[str, tuple[Any, ModelInfo]]:
     """Each FMU key -> (path or slave class, model info); errors name the fmu key."""
     out: dict[str, tuple[Any, ModelInfo]] = {}
@@ -218,7 +218,7 @@ def resolve_fmus(scenario: Scenario, fmus: Mapping[str, FmuSpec], resolver: Reso
     return out
 
 
-def prepare_system(scenario: Scenario, resolver: Resolver | None = None, in_process: bool = False,
+def prepare_system(scenario: ScenarioSpec, resolver: Resolver | None = None, in_process: bool = False,
                    variant: str | None = None, algorithm: str | None = None):
     """Resolve FMUs and variables and order the units; raises ScenarioError."""
     algorithm = algorithm or scenario.algorithm
@@ -581,7 +581,7 @@ def _ok(status: int, unit: Unit) -> None:
 # --------------------------------------------------------------------------- entry point
 
 
-def run_scenario(path_or_scenario: str | Path | Scenario, resolver: Resolver | None = None,
+def run_scenario(path_or_scenario: str | Path | ScenarioSpec, resolver: Resolver | None = None,
                  out_dir: str | Path | None = None, algorithm: str | None = None,
                  in_process: bool = False, variants: Iterable[str] | None = None,
                  plots: bool = True) -> RunResult | VariantsResult:
@@ -595,7 +595,7 @@ def run_scenario(path_or_scenario: str | Path | Scenario, resolver: Resolver | N
     the result (``status``, ``message``, ``failure``) with the records up to the
     failure.
     """
-    scenario = path_or_scenario if isinstance(path_or_scenario, Scenario) else load_scenario(path_or_scenario)
+    scenario = path_or_scenario if isinstance(path_or_scenario, ScenarioSpec) else read_scenario(path_or_scenario)
     if algorithm is not None and algorithm not in ALGORITHMS:
         raise ScenarioError(scenario.file, None, f"unknown algorithm {algorithm!r} (one of "
                                                  + ", ".join(ALGORITHMS) + ")")

@@ -57,7 +57,7 @@ import numpy as np
 
 from .results import (ClaimResult, ComparisonResult, CriterionResult, MetricValue, RunResult,
                       _describe, json_number)
-from .schema import ClaimSpec, CriterionSpec, MetricSpec, Scenario
+from .schema import ClaimSpec, CriterionSpec, MetricSpec, ScenarioSpec
 
 __all__ = ["MetricValue", "CriterionResult", "ComparisonResult", "compute_metric",
            "evaluate_metrics", "evaluate_criteria", "evaluate_claims", "evaluate_run",
@@ -170,7 +170,7 @@ def compute_metric(spec: MetricSpec, time: np.ndarray, signal: Callable[[str], n
                        labels=labels, notes=notes)
 
 
-def evaluate_metrics(scenario: Scenario, time: np.ndarray, names: Sequence[str],
+def evaluate_metrics(scenario: ScenarioSpec, time: np.ndarray, names: Sequence[str],
                      values: np.ndarray) -> dict[str, MetricValue]:
     col = {n: i for i, n in enumerate(names)}
 
@@ -236,7 +236,7 @@ def evaluate_claims(claims: Sequence[ClaimSpec], metrics: Mapping[str, MetricVal
     return out
 
 
-def evaluate_run(scenario: Scenario, result: RunResult) -> None:
+def evaluate_run(scenario: ScenarioSpec, result: RunResult) -> None:
     """Fill a RunResult's metrics, criteria, claims and passed flag (the claims never enter it)."""
     result.metrics = evaluate_metrics(scenario, result.time, result.names, result.values)
     result.criteria = evaluate_criteria(scenario.criteria, result.metrics, result.variant)
@@ -244,7 +244,7 @@ def evaluate_run(scenario: Scenario, result: RunResult) -> None:
     result.passed = result.status == "completed" and all(c.passed for c in result.criteria)
 
 
-def evaluate_comparisons(scenario: Scenario, runs: Mapping[str, RunResult]) -> list[ComparisonResult]:
+def evaluate_comparisons(scenario: ScenarioSpec, runs: Mapping[str, RunResult]) -> list[ComparisonResult]:
     out = []
     for c in scenario.comparisons:
         if c.variant not in runs or any(a not in runs for a in c.against):

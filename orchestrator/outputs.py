@@ -25,7 +25,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .results import ClaimResult, CriterionResult, RunResult, VariantsResult, json_number
-from .schema import PlotSpec, Scenario
+from .schema import PlotSpec, ScenarioSpec
 
 __all__ = ["write_outputs", "write_timeseries", "run_dict", "metrics_document",
            "format_summary", "plot_single", "plot_variants"]
@@ -50,7 +50,7 @@ def _messages(result: RunResult) -> dict[str, list[dict[str, Any]]]:
     return out
 
 
-def run_dict(scenario: Scenario, result: RunResult) -> dict[str, Any]:
+def run_dict(scenario: ScenarioSpec, result: RunResult) -> dict[str, Any]:
     """The metrics.json content of one run."""
     d: dict[str, Any] = {
         "scenario": scenario.name,
@@ -94,7 +94,7 @@ def run_dict(scenario: Scenario, result: RunResult) -> dict[str, Any]:
     return d
 
 
-def metrics_document(scenario: Scenario, out: RunResult | VariantsResult) -> dict[str, Any]:
+def metrics_document(scenario: ScenarioSpec, out: RunResult | VariantsResult) -> dict[str, Any]:
     if isinstance(out, VariantsResult):
         return {
             "scenario": scenario.name,
@@ -109,7 +109,7 @@ def metrics_document(scenario: Scenario, out: RunResult | VariantsResult) -> dic
     return run_dict(scenario, out)
 
 
-def write_outputs(scenario: Scenario, out: RunResult | VariantsResult, out_dir: Path, plots: bool = True) -> list[Path]:
+def write_outputs(scenario: ScenarioSpec, out: RunResult | VariantsResult, out_dir: Path, plots: bool = True) -> list[Path]:
     """Write CSV, JSON and plots; returns the files written."""
     out_dir.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
@@ -215,7 +215,7 @@ def _notes_and_warnings(result: RunResult) -> list[str]:
     return [f"note: {n}" for n in getattr(result, "notes", [])] + _warnings(result)
 
 
-def format_summary(scenario: Scenario, out: RunResult | VariantsResult) -> str:
+def format_summary(scenario: ScenarioSpec, out: RunResult | VariantsResult) -> str:
     """A short human-readable summary of a run or a variant comparison: the criteria,
     the notes of the scenario's [[agree]] entries whose values differ, and the warnings
     the FMUs logged."""

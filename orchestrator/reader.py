@@ -15,7 +15,7 @@ from typing import Any, Iterable, Mapping, NamedTuple, Sequence
 
 from .schema import (_FMU_KEY_RE, ALGORITHMS, CLAIM_ROLES, COMPARISON_OPS, METRIC_KINDS, PLOT_KINDS,
                      RESERVED_RESULT_KEYS, AbortSpec, AgreeSpec, ClaimSpec, ComparisonSpec, ConnectionSpec,
-                     CriterionSpec, EventSpec, FmuSpec, MetricSpec, PlotSpec, Scenario,
+                     CriterionSpec, EventSpec, FmuSpec, MetricSpec, PlotSpec, ScenarioSpec,
                      ScenarioError, VariantSpec, split_signal)
 
 # --------------------------------------------------------------------------- TOML reading
@@ -339,7 +339,7 @@ def read_scenario_data(path: str | Path, display_name: str | None = None, _seen:
     return _merge(base, data, file)
 
 
-def load_scenario(path: str | Path, display_name: str | None = None) -> Scenario:
+def read_scenario(path: str | Path, display_name: str | None = None) -> ScenarioSpec:
     """Read and validate a scenario file (no FMU is loaded); a scenario that ``extends``
     another is read with it merged in."""
     path = Path(path)
@@ -354,7 +354,7 @@ _TOP_KEYS = ("scenario", "fmus", "connections", "events", "record", "abort", "me
 
 
 def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
-                   base_dir: Path | None = None, path: Path | None = None) -> Scenario:
+                   base_dir: Path | None = None, path: Path | None = None) -> ScenarioSpec:
     """Validate a scenario given as the dictionary that tomllib returns: section by section
     in this order (one function each), so the error is the first problem of the first
     section that has one."""
@@ -378,7 +378,7 @@ def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
     claims = _parse_claims(top, metrics, variants)
     _refuse_repeats(file, claims, "name", "claim name")
     _check_sweep(top)
-    return Scenario(path=path, file=file, name=run.name, description=run.description,
+    return ScenarioSpec(path=path, file=file, name=run.name, description=run.description,
                     step_size=run.step, stop_time=run.stop, start_time=run.start,
                     algorithm=run.algorithm, fmus=fmus, connections=connections, events=events,
                     record=record, abort=abort, metrics=metrics, criteria=criteria, plots=plots,
@@ -641,7 +641,7 @@ def _parse_agree(top: _Table, refs: _References) -> list[AgreeSpec]:
 
 def _check_sweep(top: _Table) -> None:
     """[sweep]: a design of runs for a sweep of this scenario; a single run ignores it, and
-    the sweep (quadfmu.orchestrator.sweep) validates its keys from ``Scenario.source``."""
+    the sweep (quadfmu.orchestrator.sweep) validates its keys from ``ScenarioSpec.source``."""
     sweep = top.raw("sweep", None)
     if sweep is not None and not isinstance(sweep, dict):
         raise top.err("sweep", f"expected a table ([sweep]), got {_type_name(sweep)}")

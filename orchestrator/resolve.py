@@ -8,7 +8,7 @@ import difflib
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping
 
-from .schema import ConnectionSpec, FmuSpec, Scenario, ScenarioError, split_signal
+from .schema import ConnectionSpec, FmuSpec, ScenarioSpec, ScenarioError, split_signal
 from .reader import _is_number, _type_name
 
 # --------------------------------------------------------------------------- model info
@@ -107,7 +107,7 @@ class Link:
 
 @dataclass
 class ResolvedSystem:
-    scenario: Scenario
+    scenario: ScenarioSpec
     variant: str | None
     fmus: dict[str, FmuSpec]
     infos: dict[str, ModelInfo]
@@ -162,7 +162,7 @@ def _unknown_variable(file: str, key: str, fmu: str, var: str, info: ModelInfo,
     return ScenarioError(file, key, f"unknown variable '{fmu}.{var}'{where} ({hint})")
 
 
-def resolve_system(scenario: Scenario, infos: Mapping[str, ModelInfo],
+def resolve_system(scenario: ScenarioSpec, infos: Mapping[str, ModelInfo],
                    variant: str | None = None,
                    fmus: Mapping[str, FmuSpec] | None = None) -> ResolvedSystem:
     """Check every variable reference against the FMUs' model descriptions: start values,
@@ -186,7 +186,7 @@ def _article(word: str) -> str:
 class _Resolver:
     """The checks of :func:`resolve_system`, one method per part of the scenario."""
 
-    def __init__(self, scenario: Scenario, infos: Mapping[str, ModelInfo], variant: str | None,
+    def __init__(self, scenario: ScenarioSpec, infos: Mapping[str, ModelInfo], variant: str | None,
                  fmus: Mapping[str, FmuSpec]):
         self.scenario = scenario
         self.file = scenario.file

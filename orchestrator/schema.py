@@ -3,7 +3,7 @@
 A scenario is a TOML file that describes one co-simulation experiment: which FMUs take
 part, how their variables are connected, timed events, what to record, a divergence
 guard, metrics, pass/fail criteria, plots and optionally several variants of the same
-system to compare. ``quadfmu.orchestrator.reader.load_scenario``
+system to compare. ``quadfmu.orchestrator.reader.read_scenario``
 parses a file into these dataclasses without loading any FMU;
 ``quadfmu.orchestrator.resolve.resolve_system`` then checks every variable reference
 against each FMU's model description. Every problem is reported as a
@@ -282,7 +282,9 @@ class ComparisonSpec:
 
 
 @dataclass
-class Scenario:
+class ScenarioSpec:
+    """What a scenario file describes, validated (:func:`quadfmu.orchestrator.read_scenario`).
+    The Python API's ``quadfmu.Scenario`` holds one of these and makes changed copies."""
     path: Path | None
     file: str                      # the file name used in messages
     name: str

@@ -91,12 +91,12 @@ class Fit:
     """The scenario as a function of theta, each value flown once (cached)."""
 
     def __init__(self, path: Path, parameters: Sequence[str], run: Callable):
-        from quadfmu.orchestrator import load_scenario
+        from quadfmu.orchestrator import read_scenario
 
         self.path = path
         self.parameters = list(parameters)
         self.run = run
-        sc = load_scenario(path)
+        sc = read_scenario(path)
         self.targets = targets(sc)
         if not self.targets:
             raise ValueError(f"{path}: no [[claims]] with role = \"calibration\" to fit on")
@@ -108,11 +108,11 @@ class Fit:
         self.cache: dict[float, list[float]] = {}
 
     def simulated(self, theta: float) -> list[float]:
-        from quadfmu.orchestrator import load_scenario
+        from quadfmu.orchestrator import read_scenario
 
         theta = float(theta)
         if theta not in self.cache:
-            sc = load_scenario(self.path)
+            sc = read_scenario(self.path)
             for p in self.parameters:
                 fmu, _, var = p.partition(".")
                 sc.fmus[fmu].parameters[var] = theta

@@ -183,7 +183,7 @@ def _longer_run(scenario, variant, resolver, args, out_dir: Path) -> dict:
 def generate(args, resolver, scenarios_dir) -> int:
     """``quadfmu report``: fly the comparison scenarios (from ``scenarios_dir``, with the
     models ``resolver`` gives) and write the results document and its figures."""
-    from quadfmu.orchestrator import load_scenario, outputs, run_scenario
+    from quadfmu.orchestrator import read_scenario, outputs, run_scenario
     from quadfmu.orchestrator.command import resolve_scenario_path
 
     out_md = Path(args.out)
@@ -193,7 +193,7 @@ def generate(args, resolver, scenarios_dir) -> int:
     all_passed = True
     scenarios = []
     for name in REPORT_SCENARIOS:
-        scenarios.append(load_scenario(resolve_scenario_path(name, scenarios_dir)))   # all valid before any run
+        scenarios.append(read_scenario(resolve_scenario_path(name, scenarios_dir)))   # all valid before any run
     for sc in scenarios:
         run_dir = runs_dir / sc.name
         if run_dir.exists():

@@ -42,8 +42,8 @@ LEMNISCATE = ROOT / "scenarios" / "lemniscate.toml"
 def fly_scenario(path: Path, **position_parameters):
     """The scenario flown in-process with these position-controller parameters changed."""
     from quadfmu.fmus import build
-    from quadfmu.orchestrator import load_scenario, run_scenario
-    sc = load_scenario(path)
+    from quadfmu.orchestrator import read_scenario, run_scenario
+    sc = read_scenario(path)
     sc.fmus["position"].parameters.update(position_parameters)
     run = run_scenario(sc, resolver=build.slave_classes(), in_process=True, plots=False)
     if run.status != "completed":

@@ -141,7 +141,7 @@ def _with(sc, keep: tuple | None, factor: float = 1.0):
 
 
 def _rows(path: Path, resolver, in_process: bool):
-    from quadfmu.orchestrator import load_scenario, run_scenario
+    from quadfmu.orchestrator import read_scenario, run_scenario
 
     cases = [("ideal chain (every effect off)", (), 1.0)]
     cases += [(f"{e[0]} alone", e[1], e[2] if len(e) > 2 else 1.0) for e in _tables()[2]]
@@ -150,12 +150,12 @@ def _rows(path: Path, resolver, in_process: bool):
     rows = []
     for label, keep, factor in cases:
         if isinstance(keep, dict):
-            sc = load_scenario(path)
+            sc = read_scenario(path)
             for key, value in keep.items():
                 fmu, var = key.split(".", 1)
                 sc.fmus[fmu].parameters[var] = value
         else:
-            sc = _with(load_scenario(path), keep, factor)
+            sc = _with(read_scenario(path), keep, factor)
         res = run_scenario(sc, resolver=resolver, in_process=in_process, plots=False)
         m = res.metrics
         status = res.status.value if hasattr(res.status, "value") else str(res.status)

@@ -227,7 +227,7 @@ def soak_sweep(runs: int, every: int, engine: str = "processes", scenario: Path 
                max_growth_mib: float = 20.0, worker_init=None) -> dict:
     """A sweep of ``runs`` runs on 2 workers, each worker's resident memory read every
     ``every`` runs; the growth of each from its first sample to its last."""
-    from quadfmu.orchestrator import load_scenario
+    from quadfmu.orchestrator import read_scenario
     from quadfmu.orchestrator.sweep import parse_cli_design, prepare_sweep, run_sweep
 
     if resolver is None:
@@ -236,7 +236,7 @@ def soak_sweep(runs: int, every: int, engine: str = "processes", scenario: Path 
             worker_init = build.use_compiled_models
         resolver = build.ensure_built()
     scenario = scenario or HERE / "sweep_scenarios" / "step-soak.toml"
-    prep = prepare_sweep(load_scenario(scenario), parse_cli_design(sample=[axis], samples=runs, seed=1), resolver)
+    prep = prepare_sweep(read_scenario(scenario), parse_cli_design(sample=[axis], samples=runs, seed=1), resolver)
     tmp = Path(tempfile.mkdtemp(prefix="quadfmu-soak-sweep-")) if out_dir is None else Path(out_dir)
     samples: list[dict] = []
     count = [0]

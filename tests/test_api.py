@@ -207,6 +207,19 @@ def test_a_sweep_of_the_api_gives_the_rows_of_the_command_line(sweep_fmu_dir, tm
     assert not (tmp_path / "bad").exists()
 
 
+def test_there_is_one_public_scenario():
+    """quadfmu.Scenario, from quadfmu.load_scenario, is the scenario a script changes and runs;
+    the engine's description of a file has a name of its own (ScenarioSpec, read_scenario)."""
+    import quadfmu.orchestrator as orchestrator
+    import quadfmu.orchestrator.sweep as sweep
+    sc = quadfmu.load_scenario("lemniscate")
+    assert isinstance(sc, quadfmu.Scenario) and isinstance(sc.spec, orchestrator.ScenarioSpec)
+    assert orchestrator.read_scenario(sc.path) == sc.spec
+    for module in (orchestrator, sweep):
+        assert not {"Scenario", "load_scenario"} & set(module.__all__) and not hasattr(module, "Scenario") \
+            and not hasattr(module, "load_scenario"), module.__name__
+
+
 def test_a_sweep_takes_python_values_as_they_are(sweep_fmu_dir, tmp_path):
     """A String value that holds both kinds of quote and a comma, given in a list, is one
     value of the axis and reaches its run as written (no text of it is parsed); numpy

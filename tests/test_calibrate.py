@@ -104,10 +104,10 @@ def test_the_scenarios_drag_is_the_least_squares_value_on_table_2_xy(quad_classe
     calibration claims is smallest at the scenario's value among theta -+ 0.03, and the vertex
     of the parabola through the three lies within 0.01 1/s of it (the fit's 1 mm band is
     about +-0.012 wide)."""
-    from quadfmu.orchestrator import load_scenario, run_scenario
+    from quadfmu.orchestrator import read_scenario, run_scenario
 
     path = Path(__file__).resolve().parent.parent / "scenarios" / "ardrone-experiment.toml"
-    theta0 = load_scenario(path).fmus["plant"].parameters["drag_x"]
+    theta0 = read_scenario(path).fmus["plant"].parameters["drag_x"]
     fit = cal.Fit(path, cal.PARAMETERS,
                   lambda sc: run_scenario(sc, resolver=quad_classes, in_process=True, plots=False))
     assert [t[3] for t in fit.targets] == [0.0373, 0.0580]

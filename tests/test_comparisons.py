@@ -9,7 +9,7 @@ import pytest
 
 from quadfmu.controllers.gains import position_gains
 from quadfmu.fmus.build import slave_classes
-from quadfmu.orchestrator import load_scenario, run_scenario
+from quadfmu.orchestrator import read_scenario, run_scenario
 
 pytestmark = pytest.mark.slow
 
@@ -33,7 +33,7 @@ def _result(name):
 def _checks():
     out = []
     for name in NAMES:
-        sc = load_scenario(SCENARIOS / f"{name}.toml")
+        sc = read_scenario(SCENARIOS / f"{name}.toml")
         for v in sc.variants:
             for c in sc.criteria:
                 if c.variants is None or v in c.variants:
@@ -50,7 +50,7 @@ def _checks():
 @pytest.mark.parametrize("scenario, kind, variant, name", _checks())
 def test_scenario_criteria_and_comparisons(scenario, kind, variant, name):
     res = _result(scenario)
-    assert set(res.variants) == set(load_scenario(SCENARIOS / f"{scenario}.toml").variants)
+    assert set(res.variants) == set(read_scenario(SCENARIOS / f"{scenario}.toml").variants)
     for run in res.variants.values():
         assert run.status == "completed", run.message
     if kind == "criterion":
@@ -63,7 +63,7 @@ def test_scenario_criteria_and_comparisons(scenario, kind, variant, name):
 def test_componentwise_robust_steady_error_is_set_by_the_per_axis_integral_bound():
     """At the equilibrium u_sl = -b; the integral supplies at most k_2 = eps2 k_min/sqrt(3) per
     axis, the proportional term the rest: |e_i| ~ (|b_i| - k_2)/k_p (sigma is linear there)."""
-    sc = load_scenario(SCENARIOS / "bias-xz.toml")
+    sc = read_scenario(SCENARIOS / "bias-xz.toml")
     P, B = sc.fmus["position"].parameters, sc.fmus["plant"].parameters
     k_min = P["T_max"] / P["m"] - P["g"]
     k2 = (1.0 - P["eps1"]) * k_min / math.sqrt(3.0)
@@ -85,7 +85,7 @@ def test_ours_needs_the_80_s_because_its_integrator_winds_up_in_the_raw_step():
     saturated integral s(k_eta eta, eps2 k_min) of (45), (44) cancels the bias: at rest
     u_sl = -b, so its norm x (1 + (x / (eps2 k_min))^p)^(-1/p), x = k_eta ||eta||, differs
     from ||b|| by at most the proportional term's share, about k_p ||e_p||."""
-    sc = load_scenario(SCENARIOS / "bias-xz.toml")
+    sc = read_scenario(SCENARIOS / "bias-xz.toml")
     P, B = sc.fmus["position"].parameters, sc.fmus["plant"].parameters
     k_eta = position_gains(P["q1"], P["q2"], P["q3"]).k_eta
     eps2_kmin = (1.0 - P["eps1"]) * (P["T_max"] / P["m"] - P["g"])

@@ -227,10 +227,10 @@ def test_exact_gains_fly_the_lemniscate_at_200hz_and_diverge_at_100hz():
     from pathlib import Path
 
     from quadfmu.fmus.build import slave_classes
-    from quadfmu.orchestrator import load_scenario, run_scenario
+    from quadfmu.orchestrator import read_scenario, run_scenario
 
     path = Path(__file__).resolve().parent.parent / "scenarios" / "lemniscate-exact-200hz.toml"
-    sc = load_scenario(path)
+    sc = read_scenario(path)
     assert sc.step_size == 0.005
     res = run_scenario(path, resolver=slave_classes(), in_process=True, plots=False)
     assert res.status == "completed", res.message

@@ -21,7 +21,7 @@ from fmpy.fmi2 import FMU2Slave
 from quadfmu.controllers.attitude import BacksteppingAttitudeController
 from quadfmu.controllers.position import MODE_ACTIVE, SaturatedPositionController
 from quadfmu.fmus import build
-from quadfmu.orchestrator import load_scenario, run_scenario
+from quadfmu.orchestrator import read_scenario, run_scenario
 from quadfmu.plant.dynamics import QuadrotorPlant
 from quadfmu.plant.kinematics import q_axis_angle, qnormalize
 
@@ -128,7 +128,7 @@ def test_every_row_is_one_instant(quad_classes, scenario, variant):
     assert s("position.T")[0] > 0.0
     names = [f"plant.{n}" for n in ("p_x", "p_y", "p_z", "v_x", "v_y", "v_z", "q_1", "q_2", "q_3",
                                     "q_4", "w_x", "w_y", "w_z", "on_ground")]
-    params = load_scenario(SCENARIOS / f"{scenario}.toml").fmus["plant"].parameters
+    params = read_scenario(SCENARIOS / f"{scenario}.toml").fmus["plant"].parameters
     bias = tuple(float(params.get(f"b_{a}", 0.0)) for a in "xyz")
     plant = QuadrotorPlant(ground=False)
     h = run.step_size

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadfmu.orchestrator import load_scenario, run_scenario
+from quadfmu.orchestrator import read_scenario, run_scenario
 from quadfmu.interop import masters
 
 from tests import engines
@@ -84,7 +84,7 @@ def test_engine_matches_jacobi_over_the_whole_run(engine, engine_runs, jacobi, s
     need(engine)
     run = engine_runs[engine]
     assert run.values.shape == jacobi.exchanged.shape == (spec.n_steps + 1, len(jacobi.names))
-    assert jacobi.sim_s == pytest.approx(load_scenario(scenario_path).stop_time, abs=1e-9)
+    assert jacobi.sim_s == pytest.approx(read_scenario(scenario_path).stop_time, abs=1e-9)
     table = agreement_table(jacobi, run)
     bad = [a for a in table if not a.max_abs <= TOL * a.scale]
     worst = sorted(table, key=lambda a: -a.max_abs / a.scale)[:5]

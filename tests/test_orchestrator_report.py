@@ -15,7 +15,7 @@ import pytest
 
 
 from quadfmu import cli
-from quadfmu.orchestrator import load_scenario, run_scenario
+from quadfmu.orchestrator import read_scenario, run_scenario
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -148,7 +148,7 @@ def test_failed_criterion_and_summary(tmp_path, fx_fmus, capsys):
     r = run_scenario(path, resolver=fx_fmus)
     assert r.status == "completed" and not r.passed
     from quadfmu.orchestrator.outputs import format_summary
-    text = format_summary(load_scenario(path), r)
+    text = format_summary(read_scenario(path), r)
     line = next(l for l in text.splitlines() if "x_small" in l)
     assert "<=" in line and line.rstrip().endswith("FAIL")
     assert text.splitlines()[-1] == "FAILED"
@@ -170,7 +170,7 @@ def test_variants_are_compared(tmp_path, fx_fmus):
         assert (out / v / "timeseries.csv").is_file()
     assert (out / "signals.png").read_bytes()[:8] == PNG
     from quadfmu.orchestrator.outputs import format_summary
-    text = format_summary(load_scenario(path), res)
+    text = format_summary(read_scenario(path), res)
     assert "final_x" in text and "strong integrates more" in text
 
 

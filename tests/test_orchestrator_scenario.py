@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 
-from quadfmu.orchestrator import ScenarioError, load_scenario, parse_scenario
+from quadfmu.orchestrator import ScenarioError, read_scenario, parse_scenario
 
 BASE = {
     "scenario": {"name": "x", "step_size": 0.01, "stop_time": 1.0},
@@ -142,14 +142,14 @@ def test_toml_syntax_error_reports_line_and_column(tmp_path):
     p = tmp_path / "bad.toml"
     p.write_text("[scenario]\nstep_size = 0.01\nstop_time = = 3\n")
     with pytest.raises(ScenarioError) as e:
-        load_scenario(p)
+        read_scenario(p)
     assert str(e.value).startswith(f"{p}: TOML syntax error: ")
     assert "line 3" in str(e.value) and "column" in str(e.value)
 
 
 def test_missing_scenario_file(tmp_path):
     with pytest.raises(ScenarioError, match="nope.toml: file not found"):
-        load_scenario(tmp_path / "nope.toml")
+        read_scenario(tmp_path / "nope.toml")
 
 
 # --------------------------------------------------------------------------- CLI bad input

@@ -11,7 +11,7 @@ import pytest
 
 from quadfmu.fmus.build import slave_classes
 from quadfmu import cli
-from quadfmu.orchestrator import load_scenario, run_scenario
+from quadfmu.orchestrator import read_scenario, run_scenario
 from quadfmu.orchestrator.outputs import format_summary
 
 pytestmark = pytest.mark.slow
@@ -37,7 +37,7 @@ def _runs(res):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_scenario_passes_every_criterion(name):
-    sc = load_scenario(SCENARIOS / f"{name}.toml")
+    sc = read_scenario(SCENARIOS / f"{name}.toml")
     assert sc.fmus["reference"].parameters["kind"] == KINDS[name]
     res = _result(name)
     for variant, run in _runs(res).items():
@@ -57,7 +57,7 @@ def test_the_governor_keeps_the_altitude_of_the_infeasible_circle_and_flies_it_s
     assert paper["altitude_loss_m"].value > 5.0 and paper["min_kmin"].value == 0.0
     assert gov["altitude_loss_m"].value < 0.5 and gov["min_kmin"].value >= 1.0
     from quadfmu.controllers.reference import ReferenceGenerator
-    P = load_scenario(SCENARIOS / "circle-infeasible.toml").fmus["reference"].parameters
+    P = read_scenario(SCENARIOS / "circle-infeasible.toml").fmus["reference"].parameters
     s = ReferenceGenerator(kind="circle", radius=P["radius"], omega=P["omega"], turns=P["turns"],
                            p0=(P["p0_x"], P["p0_y"], P["p0_z"]), t_start=P["t_start"],
                            governor=True).time_scale
@@ -66,7 +66,7 @@ def test_the_governor_keeps_the_altitude_of_the_infeasible_circle_and_flies_it_s
 
 
 def test_governor_off_is_bit_identical_whatever_its_parameters():
-    sc = load_scenario(SCENARIOS / "circle-infeasible.toml")
+    sc = read_scenario(SCENARIOS / "circle-infeasible.toml")
     a = run_scenario(sc, resolver=slave_classes(), in_process=True, variants=["paper"],
                      plots=False).variants["paper"]
     fmus = dict(sc.fmus)
@@ -81,7 +81,7 @@ def test_governor_off_is_bit_identical_whatever_its_parameters():
 
 def test_summary_shows_the_clipping_warning_once_for_the_variant_that_clips():
     res = _result("yaw-step")
-    text = format_summary(load_scenario(SCENARIOS / "yaw-step.toml"), res)
+    text = format_summary(read_scenario(SCENARIOS / "yaw-step.toml"), res)
     lines = [x for x in text.splitlines() if "warning:" in x]
     assert len(lines) == 1 and lines[0].strip().startswith("clipped: warning: plant: torque command")
     assert res.variants["clipped"].metrics["clipped_torque_steps"].value > 0
@@ -90,7 +90,7 @@ def test_summary_shows_the_clipping_warning_once_for_the_variant_that_clips():
 
 def test_summary_shows_the_governor_warning():
     res = _result("circle-infeasible")
-    text = format_summary(load_scenario(SCENARIOS / "circle-infeasible.toml"), res)
+    text = format_summary(read_scenario(SCENARIOS / "circle-infeasible.toml"), res)
     assert "governed: warning: reference: governor: the circle at its own speed" in text
     assert "paper: warning" not in text
 
@@ -98,7 +98,7 @@ def test_summary_shows_the_governor_warning():
 # ------------------------------------------------------------------ the table's file
 def test_table_path_is_relative_to_the_scenario_file(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    sc = load_scenario(SCENARIOS / "table.toml")
+    sc = read_scenario(SCENARIOS / "table.toml")
     spec = sc.fmus["reference"]
     assert spec.parameters["table_file"] == str((SCENARIOS / "table-figure8.csv").resolve())
     assert "table_file" in spec.files

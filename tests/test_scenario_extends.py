@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from quadfmu.orchestrator import ScenarioError, load_scenario
+from quadfmu.orchestrator import ScenarioError, read_scenario
 from quadfmu.orchestrator.reader import read_scenario_data
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
@@ -84,7 +84,7 @@ def test_a_child_that_only_names_itself_is_its_base(base):
 
 
 def test_the_base_name_is_not_inherited(base):
-    sc = load_scenario(child(base, "[scenario]\nstop_time = 2.0\n"))
+    sc = read_scenario(child(base, "[scenario]\nstop_time = 2.0\n"))
     assert sc.name == "child" and sc.stop_time == 2.0
 
 
@@ -174,5 +174,5 @@ def test_missing_base_and_cycles_name_the_extends_key(tmp_path):
 @pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.toml")), ids=lambda p: p.stem)
 def test_every_shipped_scenario_reads_whole(path):
     """Each shipped scenario, with its bases merged in, is a complete scenario on its own."""
-    sc = load_scenario(path)
+    sc = read_scenario(path)
     assert sc.name == path.stem and sc.fmus and sc.connections and sc.criteria

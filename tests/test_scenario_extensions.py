@@ -12,7 +12,7 @@ import pytest
 
 from quadfmu.fmus.build import slave_classes
 from quadfmu import cli
-from quadfmu.orchestrator import ScenarioError, load_scenario, parse_scenario, prepare_system, run_scenario
+from quadfmu.orchestrator import ScenarioError, read_scenario, parse_scenario, prepare_system, run_scenario
 from quadfmu.orchestrator.metrics import compute_metric
 from quadfmu.orchestrator.outputs import format_summary
 from quadfmu.orchestrator.schema import MetricSpec
@@ -67,7 +67,7 @@ def test_new_kinds_and_reduce_are_validated():
 
 # ---------------------------------------------------------------------- [[agree]]
 def _lemniscate_with(plant=None, position=None, agree=None):
-    sc = load_scenario(SCENARIOS / "lemniscate.toml")
+    sc = read_scenario(SCENARIOS / "lemniscate.toml")
     fmus = dict(sc.fmus)
     for name, extra in (("plant", plant), ("position", position)):
         if extra:
@@ -149,7 +149,7 @@ def test_files_are_relative_to_the_scenario_file_and_passed_as_absolute_paths(tm
 
 
 def test_a_file_value_given_to_a_non_string_variable_names_the_files_key(tmp_path):
-    sc = load_scenario(SCENARIOS / "table.toml")
+    sc = read_scenario(SCENARIOS / "table.toml")
     ref = sc.fmus["reference"]
     sc.fmus["reference"] = dataclasses.replace(ref, files=frozenset({"table_file", "radius"}),
                                                parameters={**ref.parameters, "radius": "r.csv"})
@@ -168,7 +168,7 @@ def test_the_summary_lists_each_fmu_warning_once():
         logs = {"plant": [LogEntry(1, "w", "plant: clipped at t = 1"), LogEntry(0, "", "info"),
                           LogEntry(1, "w", "plant: clipped at t = 1")] +
                          [LogEntry(1, "w", f"plant: other {i}") for i in range(7)]}
-    sc = load_scenario(SCENARIOS / "armed-yaw-200.toml")
+    sc = read_scenario(SCENARIOS / "armed-yaw-200.toml")
     lines = format_summary(sc, R()).splitlines()
     assert lines[1] == "  note: x and y differ"
     warnings = [x for x in lines if "warning:" in x]

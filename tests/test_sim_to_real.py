@@ -20,7 +20,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from quadfmu import cli
-from quadfmu.orchestrator import load_scenario, run_scenario
+from quadfmu.orchestrator import read_scenario, run_scenario
 from quadfmu.report import sim_to_real
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -235,10 +235,10 @@ def test_a_bad_parameter_is_refused_by_the_built_fmu_too(tmp_path, capsys):
 def test_the_effects_switch_exactly_their_parameters():
     """Each row of the sim-to-real table differs from the ideal chain only in the parameters
     of its effect, which keep the scenario's values."""
-    base = load_scenario(ARDRONE)
+    base = read_scenario(ARDRONE)
     ideal_values, _, effects = sim_to_real._tables()
     for label, keep, *factor in effects:
-        sc = sim_to_real._with(load_scenario(ARDRONE), keep, *factor)
+        sc = sim_to_real._with(read_scenario(ARDRONE), keep, *factor)
         for key, ideal in ideal_values.items():
             fmu, var = key.split(".", 1)
             got = sc.fmus[fmu].parameters.get(var)
@@ -254,7 +254,7 @@ def test_the_ideal_chain_is_the_papers_exact_model_flight(quad_classes):
     """Every effect off, the experiment's chain (sensors, rotors, wind, drag in the loop)
     flies the lemniscate of Section 5 as lemniscate.toml does: the same RMSE to 1e-9 m (the
     rotors' mixer and its inverse differ from the identity by rounding only)."""
-    ideal = run_scenario(sim_to_real._with(load_scenario(ARDRONE), ()), resolver=quad_classes,
+    ideal = run_scenario(sim_to_real._with(read_scenario(ARDRONE), ()), resolver=quad_classes,
                          in_process=True, plots=False)
     paper = run_scenario(ROOT / "scenarios" / "lemniscate.toml", resolver=quad_classes, in_process=True,
                          plots=False)

@@ -12,7 +12,7 @@ import pytest
 
 from quadfmu import cli
 from quadfmu.interop import masters, ssp
-from quadfmu.orchestrator import load_scenario, prepare_system, run_scenario
+from quadfmu.orchestrator import read_scenario, prepare_system, run_scenario
 
 from tests import engines
 
@@ -44,7 +44,7 @@ def connected_archive(quad_fmus, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def system(quad_fmus):
-    _, system, _ = prepare_system(load_scenario(LEMNISCATE), quad_fmus, algorithm="jacobi")
+    _, system, _ = prepare_system(read_scenario(LEMNISCATE), quad_fmus, algorithm="jacobi")
     return system
 
 
@@ -208,7 +208,7 @@ def test_archive_meets_omsimulators_needs(archive):
     assert len(notes) == 1
     master = notes[0].find("oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster", ns)
     assert master is not None and master.get("description") == "oms-ma"
-    assert float(master.get("stepSize")) == load_scenario(LEMNISCATE).step_size
+    assert float(master.get("stepSize")) == read_scenario(LEMNISCATE).step_size
     assert "<oms:FixedStepMaster" in text
     # no String connector, no String binding; every connector typed
     for con in root.iter(f"{{{ns['ssd']}}}Connector"):
@@ -289,7 +289,7 @@ SHORT_STOP = 9.5
 @pytest.fixture(scope="module")
 def short_scenario():
     import dataclasses
-    return dataclasses.replace(load_scenario(LEMNISCATE), stop_time=SHORT_STOP)
+    return dataclasses.replace(read_scenario(LEMNISCATE), stop_time=SHORT_STOP)
 
 
 @pytest.fixture(scope="module")
@@ -350,7 +350,7 @@ def test_libcosim_flies_the_plain_archive_by_itself(quad_fmus, tmp_path):
     from libcosimpy.CosimObserver import CosimObserver
 
     log_output_level(CosimLogLevel.ERROR)
-    sc = dataclasses.replace(load_scenario(LEMNISCATE), stop_time=9.5)
+    sc = dataclasses.replace(read_scenario(LEMNISCATE), stop_time=9.5)
     assert sc.events == [] and any(f.fmu == "QuadSequencer" for f in sc.fmus.values())
     archive = ssp.export_ssp(sc, tmp_path / "flight.ssp", quad_fmus)
     ours = run_scenario(sc, resolver=quad_fmus, algorithm="jacobi", plots=False)

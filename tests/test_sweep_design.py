@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadfmu.orchestrator import ScenarioError, load_scenario
+from quadfmu.orchestrator import ScenarioError, read_scenario
 from quadfmu.orchestrator.sweep.design import (Design, DesignError, ModelVariable, check_design,
                                                merge_designs, parse_cli_design, parse_file_design,
                                                parse_grid_spec, parse_sample_spec,
@@ -187,7 +187,7 @@ def test_grid_by_samples_crosses_every_grid_point_with_the_same_draws():
 
 
 def test_file_design_and_command_line_merge():
-    sc = load_scenario(SCENARIOS / "probe.toml")     # its [sweep] table
+    sc = read_scenario(SCENARIOS / "probe.toml")     # its [sweep] table
     import tomllib
     table = tomllib.loads((SCENARIOS / "probe.toml").read_text())["sweep"]
     fd = parse_file_design(table, sc.file)
@@ -231,7 +231,7 @@ def test_model_description_reader(probe_vars):
 
 
 def _check(design, probe_vars, scenario="probe.toml"):
-    sc = load_scenario(SCENARIOS / scenario)
+    sc = read_scenario(SCENARIOS / scenario)
     return check_design(design, sc, lambda variant, key: probe_vars)
 
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadfmu.orchestrator import load_scenario
+from quadfmu.orchestrator import read_scenario
 from quadfmu.orchestrator.sweep import prepare_sweep, run_sweep
 from quadfmu.orchestrator.sweep.command import read_file_design
 from quadfmu.orchestrator.sweep.design import merge_designs, parse_cli_design
@@ -24,7 +24,7 @@ MAX_ABS = 1000.0   # its [abort] bound on y
 
 
 def prepare(scenario="probe.toml", file_design=True, **cli):
-    sc = load_scenario(SCENARIOS / scenario)
+    sc = read_scenario(SCENARIOS / scenario)
     design = parse_cli_design(**cli)
     if file_design:
         design = merge_designs(read_file_design(sc), design)

@@ -94,9 +94,9 @@ def scenario_stimuli(scenario_path, resolver, n_steps: int | None = DEFAULT_STEP
     """
     import dataclasses
 
-    from quadfmu.orchestrator import load_scenario, prepare_system, run_system
+    from quadfmu.orchestrator import read_scenario, prepare_system, run_system
 
-    sc = load_scenario(scenario_path)
+    sc = read_scenario(scenario_path)
     n = sc.n_steps if n_steps is None else min(int(n_steps), sc.n_steps)
     short = dataclasses.replace(sc, stop_time=sc.start_time + n * sc.step_size)
     refs, system, plan = prepare_system(short, resolver, variant=variant, algorithm="jacobi")

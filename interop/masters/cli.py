@@ -34,7 +34,7 @@ def configure(p, default_scenario: str | None = None) -> None:
 
 def command(args, fmus, scenarios=None) -> int:
     """``masters``: ``fmus()`` gives the model name -> .fmu path of the application."""
-    from quadfmu.orchestrator import load_scenario
+    from quadfmu.orchestrator import read_scenario
     from quadfmu.orchestrator.command import UsageError, resolve_scenario_path
 
     engines = [e.strip() for e in args.engines.split(",") if e.strip()]
@@ -46,7 +46,7 @@ def command(args, fmus, scenarios=None) -> int:
         if a not in ("jacobi", "gauss-seidel"):
             raise UsageError(f"--algorithms: unknown algorithm {a!r} (jacobi or gauss-seidel)")
     path = resolve_scenario_path(args.scenario, scenarios)
-    sc = load_scenario(path)
+    sc = read_scenario(path)
     if args.variant is not None and args.variant not in sc.variants:
         raise UsageError(f"{path}: unknown variant {args.variant!r}"
                          + (f" (one of {', '.join(sc.variants)})" if sc.variants else " (it has none)"))

@@ -130,7 +130,7 @@ def _column(engine: str, algorithm: str, source: str, spec, archive, ref, sc, sy
 def agreement_report(scenario, resolver, engines=None, ssp: bool = False,
                      algorithms: Sequence[str] = ("jacobi", "gauss-seidel"),
                      variant: str | None = None, step_size: float | None = None) -> dict:
-    """Run the scenario (a path or a Scenario; one variant: ``variant``, by default the
+    """Run the scenario (a path or a ScenarioSpec; one variant: ``variant``, by default the
     first one) with our orchestrator under each algorithm and on each available engine
     that has it, from the system built in code (the scenario's events applied between
     steps); with ``ssp`` also from the archive ``quadfmu export-ssp`` writes by default,
@@ -144,9 +144,9 @@ def agreement_report(scenario, resolver, engines=None, ssp: bool = False,
     import dataclasses
     import tempfile
 
-    from quadfmu.orchestrator import Scenario, load_scenario, prepare_system
+    from quadfmu.orchestrator import ScenarioSpec, read_scenario, prepare_system
 
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    sc = scenario if isinstance(scenario, ScenarioSpec) else read_scenario(scenario)
     if step_size is not None:
         n = int(round((sc.stop_time - sc.start_time) / step_size))
         sc = dataclasses.replace(sc, step_size=float(step_size), stop_time=sc.start_time + n * float(step_size))

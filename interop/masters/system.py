@@ -76,13 +76,13 @@ def _event_step(t: float, t0: float, h: float, n: int) -> int:
 def system_from_scenario(scenario, resolver, variant: str | None = None,
                          n_steps: int | None = None, record: Sequence[str] | None = None,
                          algorithm: str = "jacobi") -> SystemSpec:
-    """The system of a scenario (a path or a Scenario), resolved with our scenario rules;
+    """The system of a scenario (a path or a ScenarioSpec), resolved with our scenario rules;
     ``algorithm`` decides the listing order of the components."""
-    from quadfmu.orchestrator import Scenario, load_scenario, prepare_system
+    from quadfmu.orchestrator import ScenarioSpec, read_scenario, prepare_system
 
     from ..ssp import component_order
 
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    sc = scenario if isinstance(scenario, ScenarioSpec) else read_scenario(scenario)
     refs, system, plan = prepare_system(sc, resolver, variant=variant, algorithm=algorithm)
     n = plan.n_steps if n_steps is None else min(int(n_steps), plan.n_steps)
     events = [(k, fmu, v.name, v.type, value) for k, fmu, pairs in plan.events if k < n

@@ -6,14 +6,14 @@ start values, and its verdict (status, metrics, criteria) is one row of DIR/runs
 The runs go to a pool of worker processes (default), this process, or a Dask
 cluster, each through :func:`run_point`.
 
-    from quadfmu.orchestrator import load_scenario
+    from quadfmu.orchestrator import read_scenario
     from quadfmu.orchestrator.sweep import parse_cli_design, prepare_sweep, run_sweep
-    scenario = load_scenario("scenarios/x.toml")
+    scenario = read_scenario("scenarios/x.toml")
     design = parse_cli_design(grid=["plant.m=0.5:0.6:3"])
     prep = prepare_sweep(scenario, design, resolver={"Model": "Model.fmu"})
     result = run_sweep(prep, "out/x-sweep", workers=2)
 
-It uses the orchestrator (load_scenario, prepare_system, Session, metrics, the model
+It uses the orchestrator (read_scenario, prepare_system, Session, metrics, the model
 descriptions it reads), the standard library, numpy and matplotlib, and
 dask.distributed and pyarrow when they are installed; nothing of the quadrotor.
 """

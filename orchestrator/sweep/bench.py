@@ -45,7 +45,7 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-from quadfmu.orchestrator import load_scenario
+from quadfmu.orchestrator import read_scenario
 
 from .design import parse_cli_design
 from .engines import spawn_path
@@ -176,7 +176,7 @@ def bench_sweep(scenario: str | Path, resolver: Callable[[str], Any] | Mapping[s
                 idle_s: float = 5.0) -> dict[str, Any]:
     """Run the design ``rounds`` times on each engine and measure it (see the module
     docstring)."""
-    sc = load_scenario(scenario)
+    sc = read_scenario(scenario)
     design = parse_cli_design(grid=grid, sample=sample, samples=samples, tie=tie)
     prep = prepare_sweep(sc, design, resolver)
     n = len(prep.points)

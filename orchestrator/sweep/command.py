@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 from typing import Any, Callable
 
-from quadfmu.orchestrator import ScenarioError, load_scenario
+from quadfmu.orchestrator import ScenarioError, read_scenario
 
 from .design import DesignError, merge_designs, parse_cli_design, parse_file_design
 from .engines import DaskLost, DaskUnavailable, DaskUnreachable, EngineError, import_dask
@@ -106,7 +106,7 @@ def execute(args: argparse.Namespace, resolver_factory: Callable[[argparse.Names
     (default: read from ``args.scenario``). Raises as :func:`sweep_scenario` does; sets
     ``args.out`` to the output folder before the runs."""
     if scenario is None:
-        scenario = load_scenario(args.scenario)
+        scenario = read_scenario(args.scenario)
     design = parse_cli_design(grid=args.grid, sample=args.sample, tie=args.tie, samples=args.samples,
                               seed=args.seed, map_axes=args.map, color=args.color)
     if args.out is None:

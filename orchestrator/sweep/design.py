@@ -40,7 +40,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from quadfmu.orchestrator import Scenario, ScenarioError
+from quadfmu.orchestrator import ScenarioSpec, ScenarioError
 from quadfmu.orchestrator.resolve import Variable
 from quadfmu.orchestrator.units import model_info_from_fmu
 
@@ -688,7 +688,7 @@ def _type_error(var: ModelVariable, value: Any) -> str | None:
     return "variables of this type cannot be set"
 
 
-def check_design(design: Design, scenario: Scenario,
+def check_design(design: Design, scenario: ScenarioSpec,
                  variables: Callable[[str | None, str], Mapping[str, ModelVariable]]) -> Design:
     """Check the design against the scenario and the FMUs' model descriptions.
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from quadfmu.orchestrator import RunResult, Scenario, ScenarioError, Session, prepare_system
+from quadfmu.orchestrator import RunResult, ScenarioSpec, ScenarioError, Session, prepare_system
 from quadfmu.orchestrator.metrics import evaluate_run
 
 from .design import Point
@@ -51,7 +51,7 @@ def file_digest(path: Path) -> str:
     return h.hexdigest()
 
 
-def scenario_for_variant(scenario: Scenario, variant: str | None) -> Scenario:
+def scenario_for_variant(scenario: ScenarioSpec, variant: str | None) -> ScenarioSpec:
     """The scenario as one system without variants: the variant's FMUs and parameters
     applied, only the criteria that apply to it, no comparisons."""
     if variant is None:
@@ -62,7 +62,7 @@ def scenario_for_variant(scenario: Scenario, variant: str | None) -> Scenario:
                     comparisons=[], criteria=criteria)
 
 
-def with_fmu_paths(scenario: Scenario, paths: Mapping[str, str]) -> Scenario:
+def with_fmu_paths(scenario: ScenarioSpec, paths: Mapping[str, str]) -> ScenarioSpec:
     """The scenario with each FMU key's model given by the .fmu path ``paths[key]``."""
     fmus = {k: _replace(spec, fmu=str(paths[k])) if k in paths else spec
             for k, spec in scenario.fmus.items()}
@@ -73,7 +73,7 @@ def with_fmu_paths(scenario: Scenario, paths: Mapping[str, str]) -> Scenario:
 class SweepJob:
     """What every worker needs for the sweep (picklable, built by the parent)."""
     job_id: str
-    scenarios: dict[str | None, Scenario]     # variant (None: no variants) -> one system
+    scenarios: dict[str | None, ScenarioSpec]     # variant (None: no variants) -> one system
     fmus: dict[str, str]                      # absolute .fmu path -> sha256 of its content
     layout: Layout
     algorithm: str | None = None
@@ -99,7 +99,7 @@ class WorkerContext:
         init = job.options.get("worker_init")
         if init is not None:       # the application's set-up of a worker, before any FMU loads
             init()
-        self._scenarios: dict[str | None, Scenario] = {}
+        self._scenarios: dict[str | None, ScenarioSpec] = {}
         for variant, sc in job.scenarios.items():
             if self.local_paths:
                 keys = {k: self.local_paths[spec.fmu] for k, spec in sc.fmus.items()
@@ -109,7 +109,7 @@ class WorkerContext:
         self._sessions: dict[str | None, Session] = {}
         self.runs = 0
 
-    def scenario_at(self, point: Point) -> Scenario:
+    def scenario_at(self, point: Point) -> ScenarioSpec:
         """The scenario of the point's variant with the point's parameter values."""
         base = self._scenarios[point.variant]
         params = point.parameters()
@@ -121,7 +121,7 @@ class WorkerContext:
                 fmus[key] = spec
         return _replace(base, fmus=fmus)
 
-    def run(self, scenario: Scenario, variant: str | None = None) -> RunResult:
+    def run(self, scenario: ScenarioSpec, variant: str | None = None) -> RunResult:
         """Run one system (the scenario of ``variant`` with a point's values) to its verdict,
         on the variant's session."""
         refs, _, plan = prepare_system(scenario, None, algorithm=self.job.algorithm)

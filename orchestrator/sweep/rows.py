@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
-from quadfmu.orchestrator import Scenario
+from quadfmu.orchestrator import ScenarioSpec
 
 from .design import Design, Point
 
@@ -67,7 +67,7 @@ def _value_type(values: Iterable[Any]) -> str:
     return "float"
 
 
-def metric_labels(scenario: Scenario, name: str) -> list[str] | None:
+def metric_labels(scenario: ScenarioSpec, name: str) -> list[str] | None:
     """The component labels of a list metric (its signals), None for a scalar one."""
     spec = scenario.metrics[name]
     if len(spec.signals) > 1 and spec.reduce is None:
@@ -78,7 +78,7 @@ def metric_labels(scenario: Scenario, name: str) -> list[str] | None:
 class Layout:
     """The columns of the rows of one sweep, and the conversion of a run to a row."""
 
-    def __init__(self, scenario: Scenario, design: Design):
+    def __init__(self, scenario: ScenarioSpec, design: Design):
         cols = [Column("run_id", "str", "id"), Column("sample", "int", "id")]
         types: dict[str, str] = {}
         for a in design.axes:

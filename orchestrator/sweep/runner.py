@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from quadfmu.orchestrator import Scenario
+from quadfmu.orchestrator import ScenarioSpec
 from quadfmu.orchestrator.master import resolve_fmus
 
 from . import engines
@@ -46,14 +46,14 @@ def default_workers() -> int:
 
 @dataclass
 class PreparedSweep:
-    scenario: Scenario
+    scenario: ScenarioSpec
     design: Design
     layout: Layout
     job: SweepJob
     points: list[Point]
 
 
-def prepare_sweep(scenario: Scenario, design: Design, resolver: Resolver | None,
+def prepare_sweep(scenario: ScenarioSpec, design: Design, resolver: Resolver | None,
                   algorithm: str | None = None) -> PreparedSweep:
     """Resolve the FMUs, check the design against their model descriptions and build
     the job; raises ScenarioError or DesignError before anything runs."""
@@ -77,7 +77,7 @@ def prepare_sweep(scenario: Scenario, design: Design, resolver: Resolver | None,
     design = check_design(design, scenario, variables)
     va = design.axis("variant")
     variants = list(va.support()) if va is not None else [None]
-    scenarios: dict[str | None, Scenario] = {}
+    scenarios: dict[str | None, ScenarioSpec] = {}
     digests: dict[str, str] = {}
     for v in variants:
         flat = scenario_for_variant(scenario, v)

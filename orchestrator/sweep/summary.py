@@ -27,7 +27,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from quadfmu.orchestrator import Scenario
+from quadfmu.orchestrator import ScenarioSpec
 
 from .design import VARIANT_AXIS, Design
 from .rows import Layout, metric_labels
@@ -81,7 +81,7 @@ def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
 
 
-def summarize(scenario: Scenario, design: Design, layout: Layout,
+def summarize(scenario: ScenarioSpec, design: Design, layout: Layout,
               rows: Sequence[Mapping[str, Any]], out_dir: Path, plots: bool = True,
               run_info: Mapping[str, Any] | None = None) -> dict[str, Any]:
     out_dir = Path(out_dir)
@@ -215,7 +215,7 @@ def _markdown(s: Mapping[str, Any], layout: Layout) -> str:
 # --------------------------------------------------------------------------- plots
 
 
-def _colour_metric(scenario: Scenario, design: Design) -> str | None:
+def _colour_metric(scenario: ScenarioSpec, design: Design) -> str | None:
     if design.color is not None:
         return design.color
     if scenario.criteria:
@@ -223,7 +223,7 @@ def _colour_metric(scenario: Scenario, design: Design) -> str | None:
     return next(iter(scenario.metrics), None)
 
 
-def _colour_value(scenario: Scenario, layout: Layout, row: Mapping[str, Any], metric: str) -> float:
+def _colour_value(scenario: ScenarioSpec, layout: Layout, row: Mapping[str, Any], metric: str) -> float:
     op = next((c.op for c in scenario.criteria if c.metric == metric), "<=")
     comps = _components(layout, row, metric)
     if not comps:
@@ -233,7 +233,7 @@ def _colour_value(scenario: Scenario, layout: Layout, row: Mapping[str, Any], me
     return criterion_value(layout, row, metric, op)
 
 
-def _plots(scenario: Scenario, design: Design, layout: Layout,
+def _plots(scenario: ScenarioSpec, design: Design, layout: Layout,
            rows: Sequence[Mapping[str, Any]], out_dir: Path) -> tuple[list[str], list[str]]:
     import matplotlib
     matplotlib.use("Agg")

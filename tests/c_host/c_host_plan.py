@@ -74,9 +74,9 @@ def write_plan(scenario, resolver, algorithm: str, plan_file: Path, unzip_root: 
     Real output recorded; they feed nothing back."""
     import dataclasses
 
-    from quadfmu.orchestrator import load_scenario, prepare_system
+    from quadfmu.orchestrator import read_scenario, prepare_system
 
-    sc = load_scenario(scenario)
+    sc = read_scenario(scenario)
     if n_steps is not None:
         sc = dataclasses.replace(sc, stop_time=sc.start_time + n_steps * sc.step_size)
     refs, system, plan = prepare_system(sc, resolver, algorithm=algorithm)
