@@ -13,14 +13,14 @@ are medians over the rounds, measured in one invocation:
 * real-time factor = simulated seconds / wall seconds of the stepping loop;
 * FMI / in-process = ratio of the median wall times, per build;
 * compiled / pure speed-up = ratio of the median wall times, per path;
-* the cost of one communication step split into the four units (what the master's calls
+* the cost of one communication step split into the scenario's units (what the master's calls
   into each slave take: ports in and out, status checks, the model) and the master's own
   overhead (the rest of the loop), from one extra in-process run per build with a timer
   around every slave call (the timers cost a little; their total is reported as such);
   each unit's share is split again into its model's calls and the adapter's own work.
 
 With RotorPy installed (``pip install rotorpy``; not a dependency of quadfmu), its
-figure-eight (its own quadrotor, SE(3) controller and minimum-snap trajectory) is timed
+figure-eight (its own quadrotor, SE(3) controller and a 1:2 Lissajous trajectory) is timed
 in the same invocation, as a point of comparison with a Python simulator of the same kind.
 
 ``quadfmu bench --sweep`` measures sweeps instead (quadfmu.orchestrator.sweep.bench), with
