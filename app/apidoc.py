@@ -35,7 +35,7 @@ The command line calls the same functions (`quadfmu run`, `sweep`, `build`), so 
 the same results, bit for bit. Bad input raises `quadfmu.InputError`, a `ValueError` whose
 message is the line the command line prints. Three short scripts in
 [examples/](../examples/) use the API; the scenario format is in
-[orchestrator/README.md](../orchestrator/README.md).
+[scenario-format.md](scenario-format.md).
 """
 
 

@@ -1,62 +1,272 @@
-"""The scenario schema: what a scenario file describes, as plain dataclasses.
+"""The scenario file format: what a scenario file says, read into the dataclasses of this
+module.
+
+This docstring is the one description of the format; ``python -m
+quadfmu.orchestrator.schemadoc > docs/scenario-format.md`` makes its page (a test keeps the
+page current, and checks that the example below is a scenario the reader takes and names every
+key the reader takes).
 
 A scenario is a TOML file that describes one co-simulation experiment: which FMUs take
 part, how their variables are connected, timed events, what to record, a divergence
-guard, metrics, pass/fail criteria, plots and optionally several variants of the same
-system to compare. ``quadfmu.orchestrator.reader.read_scenario``
-parses a file into these dataclasses without loading any FMU;
-``quadfmu.orchestrator.resolve.resolve_system`` then checks every variable reference
-against each FMU's model description. Every problem is reported as a
-:class:`ScenarioError` whose ``str()`` is one line naming the file and the key::
+guard, metrics, pass/fail criteria, published results to set against them, plots and
+optionally several variants of the same system to compare.
+``quadfmu.orchestrator.read_scenario`` reads a file into these dataclasses without loading
+any FMU; ``quadfmu.orchestrator.resolve.resolve_system`` then checks every variable reference
+against each FMU's model description. Every problem is a :class:`ScenarioError` whose ``str()``
+is one line naming the file and the key, array entries numbered from 0 (``connections[0]`` is
+the first ``[[connections]]``)::
 
-    scenarios/x.toml: connections[3].to: unknown variable 'position.p_q' (...)
+    scenarios/x.toml: connections[3].to: unknown variable 'position.p_q' (did you mean 'p_x'?)
 
-Array entries are numbered from 0, as in ``connections[0]`` for the first
-``[[connections]]`` table.
+The keys
+--------
 
-Schema (all times in seconds)::
+Every key, with an example value (times in seconds; "optional" keys may be left out)::
 
-    extends = "FILE"      optional: the scenario this one changes, merged under it by
-                          quadfmu.orchestrator.reader.read_scenario_data
-    [scenario]            name, description, step_size > 0, stop_time > start_time,
-                          start_time = 0, algorithm = "gauss-seidel" | "jacobi"
-    [fmus.KEY]            fmu = model name (resolved by the caller's resolver) or a
-                          path ending in .fmu (relative to the scenario file);
-                          parameters = {var = value}: start values set before
-                          initialization, typed by the model description;
-                          files = {var = "path"}: String start values that are file
-                          paths, relative to the scenario file, passed as absolute paths
-    [[connections]]       from = "a.y", to = "b.u"   (one scalar Real connection), or
-                          from = "a", to = "b", match = "name" with optional
-                          prefix_from, prefix_to and exclude = [names]: every output
-                          prefix_from+X of a connected to the input prefix_to+X of b
-    [[events]]            time, set = {"fmu.var" = value}: inputs or tunable
-                          parameters set at the communication point `time`
-    [record]              signals = ["fmu.var", "fmu.*"]: recorded in addition to
-                          every connection source and every signal used by the
-                          abort guard, metrics and plots
-    [abort]               signals, max_abs (optional): stop when a signal is
-                          NaN/Inf or its magnitude exceeds max_abs
-    [metrics.NAME]        kind, signals, minus, divide, reduce, window, threshold, wrap
-                          (see quadfmu.orchestrator.metrics)
-    [[criteria]]          name, metric, op, limit, variants (optional subset): what the
-                          simulation itself must satisfy; they decide the exit code
-    [[claims]]            name, metric, paper, and op (a bound: the simulation agrees when
-                          metric op paper) or rtol (a value, default 0.25: agrees when
-                          |metric / paper - 1| <= rtol); component (one component of a
-                          vector metric), source, role = "prediction" | "calibration",
-                          note, variants: a published result about the hardware, shown
-                          paper against simulation with "agrees" or "differs" and the
-                          ratio; a claim never decides the exit code
-    [[plots]]             file, title, kind = time|xy|xyz, signals, minus, labels,
-                          xlabel, ylabel, overlay, hline, invert = ["z"],
-                          unwrap = true (time plots of angles)
-    [variants.NAME]       label, description, fmus.KEY.fmu, fmus.KEY.parameters
-    [[comparisons]]       name, metric, variant, op, against = [variant names]
-    [summary]             metrics = [names] shown in the variant summary table
-    [[agree]]             variables = ["a.p", "b.p"], note, rtol: values that should be
-                          equal (as set or as the model descriptions' start values);
-                          a run where they differ prints a note (not an error)
+    [scenario]
+    name = "lemniscate"            # optional, default: the file name
+    description = "..."            # optional
+    step_size = 0.01               # s, > 0
+    stop_time = 55.0               # s, > start_time, a whole number of steps
+    start_time = 0.0               # optional, default 0
+    algorithm = "gauss-seidel"     # optional: "gauss-seidel" (default) or "jacobi"
+
+    [fmus.plant]                   # the key is the instance name
+    fmu = "QuadPlant"              # model name (resolved by the caller's resolver) or a path
+                                   # ending in .fmu, relative to the scenario file
+    parameters = { m = 0.55, ground = true }   # optional: start values of parameters and
+                                   # inputs, set before initialization, typed by the model
+                                   # description; dotted names may be written quoted
+                                   # ("body.m" = 1) or as nested tables
+    files = { table_file = "path.csv" }        # optional: String start values that name
+                                   # files, relative to the scenario file, passed as absolute
+                                   # paths (see Files below)
+
+    [fmus.reference]
+    fmu = "QuadReference"
+
+    [fmus.position]
+    fmu = "QuadPositionController"
+
+    [[connections]]                # one scalar connection, output -> input (Real, Integer or
+    from = "plant.p_x"             # Boolean, the same type at both ends)
+    to = "position.p_x"
+
+    [[connections]]                # every output P+X of `from` to the input Q+X of `to`
+    from = "reference"
+    to = "position"
+    match = "name"
+    prefix_from = ""               # P, optional
+    prefix_to = ""                 # Q, optional
+    exclude = ["psi_d_ddot"]       # optional, output or input names
+
+    [[events]]                     # set inputs (not connected) or tunable parameters at the
+    time = 4.5                     # communication point of `time`
+    set = { "position.mode" = 1 }
+
+    [record]                       # recorded besides every connection source and every
+    signals = ["position.T", "plant.*"]   # signal used by [abort], metrics and plots
+
+    [abort]                        # stop when a signal is NaN/Inf or |value| > max_abs
+    signals = ["plant.p_x", "plant.p_y", "plant.p_z"]
+    max_abs = 1000.0               # optional
+
+    [metrics.rmse_m]
+    kind = "rmse"                  # rmse | max | min | final | mean | settle_time | integral
+                                   # | max_abs | change | ratio | slope | value
+    signals = ["plant.p_x", "plant.p_y", "plant.p_z"]
+    minus = ["reference.p_d_x", "reference.p_d_y", "reference.p_d_z"]  # optional: signals
+                                   # or numbers
+    window = [15.0, "end"]         # optional: [t0, t1], numbers, "start" or "end"
+
+    [metrics.settle_s]
+    kind = "settle_time"
+    signals = ["plant.p_x", "plant.p_y", "plant.p_z"]
+    minus = ["reference.p_d_x", "reference.p_d_y", "reference.p_d_z"]
+    divide = "plant.m"             # optional signal or number; samples with a zero divisor
+                                   # are left out
+    reduce = "norm"                # optional: Euclidean norm across the components per
+                                   # sample, or "angle": atan2(v_1, v_0) of two signals,
+                                   # unwrapped
+    window = [12.0, "end"]
+    threshold = 0.1                # settle_time only: the bound |v| enters and stays below
+    wrap = true                    # optional: wrap the difference to (-pi, pi]
+
+    [metrics.published_rmse_m]     # kind = "value": numbers written beside the computed
+    kind = "value"                 # metrics (no signals), e.g. a published figure
+    values = [0.0373, 0.058, 0.0189]
+
+    [[criteria]]                   # what the simulation itself must satisfy; the criteria
+    name = "tracking_rmse"         # decide the exit code. name: optional, default the metric
+    metric = "rmse_m"
+    op = "<="                      # <=, <, >=, >
+    limit = 0.01
+    variants = ["ours"]            # optional: the variants it applies to (default: all)
+
+    [[claims]]                     # a published result set against a metric: shown paper
+    name = "RMSE z"                # against simulation with the ratio and "agrees" or
+    metric = "rmse_m"              # "differs"; a claim never decides the exit code.
+    paper = 0.0189                 # name: optional, default the metric; paper: a number or,
+                                   # for a vector metric, an array
+    rtol = 0.5                     # a value: agrees when |metric / paper - 1| <= rtol
+                                   # (optional, default 0.25)
+    component = 2                  # optional: one component of a vector metric
+    source = "Table 2"             # optional: where the paper says it
+    role = "prediction"            # optional: "prediction" (default) or "calibration" (what
+                                   # a parameter was fitted to; quadfmu calibrate reads these)
+    note = "..."                   # optional
+    variants = ["ours"]            # optional: the variants it applies to (default: all)
+
+    [[claims]]
+    name = "convergence within 3 s"
+    metric = "settle_s"
+    paper = 3.0
+    op = "<="                      # a bound instead of rtol: agrees when metric op paper
+
+    [[plots]]
+    file = "position_error.png"    # relative to the output folder
+    title = "Position error"       # optional
+    kind = "time"                  # optional: time (default) | xy | xyz
+    signals = ["plant.p_x"]
+    minus = ["reference.p_d_x"]    # optional
+    labels = ["e_x [m]"]           # optional
+    xlabel = "time [s]"            # optional
+    ylabel = "m"                   # optional
+    overlay = ["reference.p_d_x"]  # optional dashed references, one per signal
+    hline = [0.1, "position.T_max"]   # optional numbers or signals drawn as bounds (time)
+    invert = ["y"]                 # optional axes drawn inverted ("x", "y"; "z" for xyz)
+    unwrap = true                  # optional, time plots of angles: each signal drawn
+                                   # without its 2 pi jumps and on the branch of its overlay
+
+    [variants.ours]                # optional: a comparison of variants of the system
+    label = "ours"                 # optional legend label (default: the name)
+    description = "..."            # optional
+    fmus.position.fmu = "QuadPositionController"     # optional: another FMU for a key
+    fmus.position.parameters = { use_integral = false }   # optional, merged over the base's
+    fmus.reference.files = { table_file = "other.csv" }   # optional
+
+    [variants.nested]
+    fmus.position.fmu = "QuadPositionNested"
+
+    [[comparisons]]                # a variant's metric against other variants'
+    name = "ours no worse than nested"   # optional
+    metric = "rmse_m"
+    variant = "ours"
+    op = "<="
+    against = ["nested"]
+
+    [summary]
+    metrics = ["rmse_m"]           # columns of the variant table (default: all scalar metrics)
+
+    [[agree]]                      # values that should be the same
+    variables = ["plant.m", "position.m"]   # two or more variables with start values
+    note = "the controller assumes another mass than the plant has"   # optional
+    rtol = 0.0                     # optional relative tolerance for numbers
+
+    [sweep]                        # optional: a design of runs for quadfmu sweep (its grammar:
+    samples = 10                   # orchestrator/README.md, "Sweeps"); a single run ignores it
+    seed = 7
+    map = ["plant.m", "plant.b_x"]
+    color = "rmse_m"
+    grid = { "plant.m" = "0.5:0.6:3", "plant.b_x" = [0.0, 0.5] }
+    sample = { "plant.b_y" = "uniform(-1, 1)" }
+    tie = { "position.m" = "plant.m" }
+
+Composition: ``extends``
+------------------------
+
+A scenario can start from another one and say only what differs::
+
+    extends = "base/quadrotor.toml"    # relative to this file; the base may extend another
+
+    [scenario]
+    name = "circle"                    # a base's name is never inherited
+    stop_time = 22.0
+
+    [fmus.plant]
+    parameters = { ground = false }    # merged key by key into the base's parameters
+
+    [metrics]
+    final_error_m = { remove = true }  # a value { remove = true } deletes the base's key
+
+    [[criteria]]                       # names one of the base's criteria: these keys change it
+    name = "yaw: final yaw error"
+    limit = 0.01
+
+    [[criteria]]                       # a new entry in the named one's place
+    replace = "tracking decays: final ||e_p|| < 0.1 mm"
+    name = "tracking: final ||e_p|| < 0.5 mm"
+    metric = "final_error_m"
+    op = "<"
+    limit = 5e-4
+
+    [[plots]]
+    file = "yaw.png"
+    remove = true                      # deletes the named entry
+
+Tables merge key by key; any other value replaces the base's. Five arrays of tables merge
+entry by entry, each by one key: ``[[criteria]]``, ``[[comparisons]]`` and ``[[claims]]`` by
+``name`` (a criterion without one by its ``metric``), ``[[plots]]`` by ``file``, ``[[agree]]``
+by ``variables``. An entry that names one of the base's changes it, ``replace = "<name>"``
+swaps the named entry for the new one, ``remove = true`` deletes it, and any other entry is
+appended. Other arrays (``[[connections]]``, ``[[events]]``) replace the base's whole. Relative
+paths in a base (``.fmu`` files, ``files = {...}``) stay relative to the base's own folder. A
+missing base, a cycle, and a ``remove`` or ``replace`` of something the base lacks are errors
+that name the file and key. ``quadfmu run`` writes the merged scenario to ``scenario.json`` in
+the output folder, so what was flown can be read in one place. A scenario that extends another
+inherits its ``[sweep]`` table, merged key by key like any table (``sweep = { remove = true }``
+drops it).
+
+Files
+-----
+
+FMI 2.0 has no file type: a file reaches an FMU as a String parameter holding its path,
+and nothing in a model description says which Strings are paths. A scenario says so with
+``files = { name = "path" }`` next to ``parameters`` (also in a variant's ``fmus.KEY.files``): a
+relative path is taken relative to the scenario file's folder, and the FMU gets the absolute
+path as the start value of ``name``, so the scenario works from any working directory. The FMU
+reads the file itself, in the process that runs it, so the path must be valid there: an FMU run
+by a host on another machine needs the file at the same path on that machine. The orchestrator
+does not open the file: a missing or malformed file is the FMU's to report, as an invalid
+parameter when initialization ends (one line naming the parameter and the file, exit code 2).
+
+Agreements and warnings
+-----------------------
+
+FMUs often carry one physical value as separate parameters, such as
+the mass of the plant and the mass the controller assumes. An ``[[agree]]`` entry lists such
+variables; their values are taken before the run (the scenario's value, else the start value
+in the model description). When they differ, the run prints one note naming them and their
+values (``note: plant.m = 0.6 and position.m = 0.55 differ (agree[0]): ...``) and metrics.json
+lists it under ``scenario_notes``. It is a note and not an error: a mismatch is a legitimate
+model-error experiment, and it does not change the exit code. The run summary also shows every
+distinct message that an FMU logged with status fmi2Warning (at most five per FMU;
+metrics.json keeps them under ``fmu_messages``): an FMU that had to deviate from what it was
+asked to do, such as a plant clipping a command at its actuator limit, says so there.
+
+Plots
+-----
+
+``unwrap = true`` is for angles that a unit outputs wrapped (a yaw from Euler angles)
+and compares with one that is not: each signal is unwrapped along its samples (a change of more
+than pi from one sample to the next is taken as a wrap) and shifted by the multiple of 2 pi that
+puts its first sample within pi of its overlay; the overlay is drawn as it is. A signal that
+really turns a full turn away from its overlay still shows it.
+
+Metrics
+-------
+
+Per sample ``v_i = wrap((s_i - minus_i) / divide)``, optionally reduced to the norm
+or, for two signals, to the angle atan2(v_1, v_0) unwrapped along the window; only samples in
+the window count. ``final`` is the value at the window end, ``change`` and ``ratio`` compare it
+with the value at the window start (``v(t1) - v(t0)``, ``v(t1) / v(t0)``), ``slope`` is the
+least-squares slope dv/dt (with ``reduce = "angle"``: an angular rate). ``settle_time`` is the
+time from the window start until ``|v|`` enters and stays below ``threshold`` up to the window
+end: ``t_j - t0`` with ``t_j`` the first sample after the last one at or above the threshold; 0
+if always below, +inf if not below at the end. Several signals without ``reduce`` give a list.
+In metrics.json +inf, -inf and NaN are written as ``null``, with ``"nonfinite": {metric:
+"+inf"}`` and an explanation under ``"notes"``. A list metric passes a criterion when every
+component passes; the reported value is the worst component. NaN never passes.
 """
 from __future__ import annotations
 
