@@ -133,13 +133,14 @@ def soak_fuzz(total: int, jobs: int) -> dict:
 
 
 def soak_c_host(n: int) -> dict:
-    """n runs of the C host on all seven FMUs (the lemniscate plus the baselines) for 15 s."""
+    """n runs of the C host on the lemniscate's FMUs plus the three baselines, for 15 s."""
     gcc = shutil.which("gcc")
     if gcc is None:
         return {"part": "c-host", "runs": 0, "passed": False, "skipped": "gcc is not installed"}
     import fmpy
 
     from quadfmu.fmus import build
+    from quadfmu.orchestrator import read_scenario
     from tests.c_host.c_host_plan import write_plan
 
     fmus = build.ensure_built()
@@ -159,8 +160,9 @@ def soak_c_host(n: int) -> dict:
             p = subprocess.run([str(exe), str(tmp / "plan.txt"), str(tmp / "out.csv")],
                                env={"PATH": "/usr/bin:/bin"}, capture_output=True, text=True, timeout=600)
             codes[p.returncode] = codes.get(p.returncode, 0) + 1
-    return {"part": "c-host", "runs": n, "exit_codes": codes, "passed": set(codes) <= {0} and n > 0,
-            "seconds": round(time.perf_counter() - t0, 1)}
+    flown = len(read_scenario(ROOT / "scenarios" / "lemniscate.toml").fmus) + len(followers)
+    return {"part": "c-host", "runs": n, "fmus": flown, "exit_codes": codes,
+            "passed": set(codes) <= {0} and n > 0, "seconds": round(time.perf_counter() - t0, 1)}
 
 
 def soak_fmucheck(n: int, tools: Path) -> dict:
@@ -322,7 +324,7 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=int, default=100, help="repeated quadfmu runs (default 100)")
     ap.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "bias-xz.toml")
     ap.add_argument("--fuzz", type=int, default=10000, help="fuzzed call sequences in all (default 10000)")
-    ap.add_argument("--c-host", type=int, default=0, help="repeated C host runs of all seven FMUs (default 0)")
+    ap.add_argument("--c-host", type=int, default=0, help="repeated C host runs of the lemniscate's FMUs and the baselines (default 0)")
     ap.add_argument("--fmucheck", type=int, default=0,
                     help="repeated FMUComplianceChecker runs per FMU (default 0)")
     ap.add_argument("--standalone", type=int, default=0,
@@ -375,7 +377,7 @@ def main(argv=None) -> int:
         parts.append(r)
     if args.c_host:
         r = soak_c_host(args.c_host)
-        print(f"c-host: {r['runs']} runs of all seven FMUs in env -i: exit codes {r.get('exit_codes')} "
+        print(f"c-host: {r['runs']} runs of {r.get('fmus')} FMUs in env -i: exit codes {r.get('exit_codes')} "
               f"({r.get('seconds', 0)} s){' ' + r['skipped'] if 'skipped' in r else ''}")
         parts.append(r)
     if args.fmucheck:

@@ -8,7 +8,7 @@ models (the build's quadfmu package, source and compiled) and the rest (pythonfm
 binaries, its Python package, the loader, the model description).
 
 Start-up: the time from fmi2Instantiate to the end of the first fmi2DoStep in a fresh C
-host process. For each of the lemniscate's four FMUs, in the normal build (a clean environment, ``env -i
+host process. For four of the lemniscate's FMUs (FOUR), in the normal build (a clean environment, ``env -i
 PATH=/usr/bin:/bin``: the loader loads the recorded Python) and in the standalone build
 (every Python of the machine hidden, see tests/hidden_python.py: the loader starts the
 bundled one), ``tests/c_host/fmi_first_step.c`` (compiled with gcc) is started ``--repeat``

@@ -1,8 +1,12 @@
-"""The documents cite what exists: every test that docs/ERRATA.md names as the check of a
-correction is a test of this suite."""
+"""The documents cite what exists and say what the code says: every test that docs/ERRATA.md
+names as the check of a correction is a test of this suite; the scenario format page is the
+schema module's docstring, whose example shows every key the reader takes; the limits and the
+counts of FMUs the pages give are the scenario files' and the builder's."""
 import ast
 import re
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -109,3 +113,83 @@ def test_the_schemas_example_is_a_scenario_and_shows_every_key_the_reader_takes(
     sweep = {"sweep": data["sweep"]}
     parse_file_design(data["sweep"], "schema")
     assert set(data["sweep"]) == _known_keys(sweep, ("sweep",), lambda d: parse_file_design(d["sweep"], "schema"))
+
+
+# --------------------------------------------------------------------------- limits and counts
+
+
+_UNITS = {"": 1.0, "s": 1.0, "m": 1.0, "mm": 1e-3, "N": 1.0, "rad": 1.0}
+
+
+def _cells(row: str) -> list[str]:
+    """The cells of a Markdown table row (a pipe escaped as \\| stays in its cell)."""
+    return [c.strip() for c in re.split(r"(?<!\\)\|", row.strip().strip("|"))]
+
+
+def test_the_readmes_lemniscate_table_gives_the_scenarios_limits():
+    """Row by row, in the file's order, the limit the README gives each criterion of the
+    lemniscate is the one scenarios/lemniscate.toml sets."""
+    from quadfmu.orchestrator import read_scenario
+
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = readme.split("\n## The lemniscate\n", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith("|")][2:]
+    limits = []
+    for row in rows:
+        m = re.fullmatch(r"([-+0-9.e]+) ?([a-zA-Z]*)", _cells(row)[1])
+        assert m and m.group(2) in _UNITS, row
+        limits.append(float(m.group(1)) * _UNITS[m.group(2)])
+    criteria = read_scenario(ROOT / "scenarios" / "lemniscate.toml").criteria
+    assert limits == pytest.approx([c.limit for c in criteria], rel=1e-12, abs=0)
+
+
+_NUMBERS = {w: i for i, w in enumerate(
+    "zero one two three four five six seven eight nine ten eleven twelve thirteen fourteen fifteen "
+    "sixteen seventeen eighteen nineteen twenty".split())}
+_COUNT = re.compile(r"\b(" + "|".join(_NUMBERS) + r")\s+(?:(?:standalone|more)\s+)?FMUs\b", re.I)
+
+
+def _wrong_counts(text: str, total: int, lemniscate: int) -> list[str]:
+    """Every "N FMUs" of a page's text that is not the builder's number (``total``), nor the
+    lemniscate's (``lemniscate``, written "the lemniscate's N FMUs"), nor the number of FMU
+    names (Quad...) its sentence lists after it."""
+    text = " ".join(text.split())
+    out = []
+    for m in _COUNT.finditer(text):
+        n = _NUMBERS[m.group(1).lower()]
+        rest = re.split(r"(?<=[.;:])\s", text[m.end():], maxsplit=1)[0]
+        names = set(re.findall(r"\bQuad[A-Z]\w*", rest))
+        if n == total or n == len(names) or (n == lemniscate and text[:m.start()].endswith("lemniscate's ")):
+            continue
+        out.append(f"{m.group(0)!r} in '...{text[max(0, m.start() - 60):m.end() + 40]}...'")
+    return out
+
+
+def test_every_count_of_fmus_in_the_docs_is_the_builders_or_names_its_fmus():
+    from quadfmu.fmus import build
+    from quadfmu.orchestrator import read_scenario
+
+    total = len(build.SLAVES)
+    lemniscate = len(read_scenario(ROOT / "scenarios" / "lemniscate.toml").fmus)
+    pages = [ROOT / "README.md", ROOT / "orchestrator" / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    wrong = [f"{p.relative_to(ROOT)}: {w}" for p in pages
+             for w in _wrong_counts(p.read_text(encoding="utf-8"), total, lemniscate)]
+    assert wrong == []
+
+
+def test_the_count_check_can_fail():
+    text = ("The build writes the eleven FMUs. The C host flies the lemniscate's five FMUs. Import the "
+            "two FMUs QuadPlant and QuadReference. Three more FMUs, QuadRotors, QuadSensors and "
+            "QuadWind, wire in. All seven FMUs pass. The lemniscate's four FMUs fly. Two FMUs often "
+            "carry one value.")
+    wrong = _wrong_counts(text, total=11, lemniscate=5)
+    assert [w.split(" in ")[0] for w in wrong] == ["'seven FMUs'", "'four FMUs'", "'Two FMUs'"]
+
+
+def test_the_designs_fmu_table_has_every_fmu_of_the_builder():
+    from quadfmu.fmus import build
+
+    design = (ROOT / "docs" / "design.md").read_text(encoding="utf-8")
+    table = design.split("\n## The FMUs\n", 1)[1].split("\n\n", 2)[0]
+    listed = set(re.findall(r"`(Quad\w+)`", table))
+    assert listed == set(build.SLAVES)
