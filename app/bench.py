@@ -13,14 +13,14 @@ are medians over the rounds, measured in one invocation:
 * real-time factor = simulated seconds / wall seconds of the stepping loop;
 * FMI / in-process = ratio of the median wall times, per build;
 * compiled / pure speed-up = ratio of the median wall times, per path;
-* the cost of one communication step split into the four units (what the master's calls
+* the cost of one communication step split into the scenario's units (what the master's calls
   into each slave take: ports in and out, status checks, the model) and the master's own
   overhead (the rest of the loop), from one extra in-process run per build with a timer
   around every slave call (the timers cost a little; their total is reported as such);
   each unit's share is split again into its model's calls and the adapter's own work.
 
 With RotorPy installed (``pip install rotorpy``; not a dependency of quadfmu), its
-figure-eight (its own quadrotor, SE(3) controller and minimum-snap trajectory) is timed
+figure-eight (its own quadrotor, SE(3) controller and a 1:2 Lissajous trajectory) is timed
 in the same invocation, as a point of comparison with a Python simulator of the same kind.
 
 ``quadfmu bench --sweep`` measures sweeps instead (quadfmu.orchestrator.sweep.bench), with
@@ -120,7 +120,7 @@ def worker(scenario: Path, build_kind: str, split: bool) -> dict:
     """One FMI run and one in-process run of the scenario with one build of the models (this
     process must not have imported them yet), and with ``split`` an instrumented run."""
     from quadfmu.fmus import build, compile as _compile
-    from quadfmu.orchestrator import load_scenario, run_scenario
+    from quadfmu.orchestrator import read_scenario, run_scenario
 
     if build_kind == "pure":
         os.environ[_compile.PURE_ENV] = "1"
@@ -137,7 +137,7 @@ def worker(scenario: Path, build_kind: str, split: bool) -> dict:
         out["sim_s"] = r.sim_s - r.start_time
         out["steps"] = r.steps
     if split:
-        sc = load_scenario(scenario)
+        sc = read_scenario(scenario)
         accs: dict[str, dict] = {}
         timed = {}
         for inst, spec in sc.fmus.items():

@@ -15,7 +15,7 @@ import pytest
 
 
 from quadfmu import cli
-from quadfmu.orchestrator import load_scenario, run_scenario
+from quadfmu.orchestrator import read_scenario, run_scenario
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -148,7 +148,7 @@ def test_failed_criterion_and_summary(tmp_path, fx_fmus, capsys):
     r = run_scenario(path, resolver=fx_fmus)
     assert r.status == "completed" and not r.passed
     from quadfmu.orchestrator.outputs import format_summary
-    text = format_summary(load_scenario(path), r)
+    text = format_summary(read_scenario(path), r)
     line = next(l for l in text.splitlines() if "x_small" in l)
     assert "<=" in line and line.rstrip().endswith("FAIL")
     assert text.splitlines()[-1] == "FAILED"
@@ -170,7 +170,7 @@ def test_variants_are_compared(tmp_path, fx_fmus):
         assert (out / v / "timeseries.csv").is_file()
     assert (out / "signals.png").read_bytes()[:8] == PNG
     from quadfmu.orchestrator.outputs import format_summary
-    text = format_summary(load_scenario(path), res)
+    text = format_summary(read_scenario(path), res)
     assert "final_x" in text and "strong integrates more" in text
 
 
@@ -230,16 +230,24 @@ def test_cli_discard_keeps_results_and_exits_1(tmp_path, fx_fmus):
     assert doc["failure"]["fmu"] == "st" and doc["failure"]["status"] == "fmi2Discard"
 
 
-def test_cli_list(tmp_path):
+def test_cli_list(tmp_path, capsys):
+    """The engine's list of a folder: one line per scenario with its description, an
+    unreadable file said so. `quadfmu list` lists the shipped scenarios, also in a folder that
+    has a scenarios/ of its own."""
+    from quadfmu import api
+    from quadfmu.orchestrator.command import list_command
+
     d = tmp_path / "scenarios"
     d.mkdir()
     (d / "alpha.toml").write_text('[scenario]\ndescription = "first one"\nstep_size = 0.1\nstop_time = 1\n')
     (d / "beta.toml").write_text("[scenario\n")
-    r = run_cli("list", cwd=tmp_path)
-    assert r.returncode == 0
-    lines = r.stdout.splitlines()
+    assert list_command(None, d) == 0
+    lines = capsys.readouterr().out.splitlines()
     assert lines[0].split() == ["alpha", "first", "one"]
     assert lines[1].startswith("beta") and "unreadable" in lines[1]
+    r = run_cli("list", cwd=tmp_path)
+    assert r.returncode == 0
+    assert [line.split()[0] for line in r.stdout.splitlines()] == api.scenarios()
 
 
 def fake_build_module(fx_fmus, fx_classes, calls):
