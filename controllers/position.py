@@ -305,6 +305,14 @@ class PositionControllerBase:
         self._w_d_dot_prev = self._w_d_dot_next = (vals[0], vals[1], vals[2])
         self.set_law_state(vals[3:])
 
+    def computed_w_d_dot(self) -> Vec3:
+        """w_d_dot of the last computed sample, which :meth:`advance` commits."""
+        return self._w_d_dot_next
+
+    def set_computed_w_d_dot(self, w_d_dot: object) -> None:
+        v = [float(x) for x in w_d_dot]  # type: ignore[attr-defined]
+        self._w_d_dot_next = (v[0], v[1], v[2])
+
     # -- hooks -------------------------------------------------------------
     def reset_law(self) -> None:
         pass

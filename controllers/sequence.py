@@ -21,6 +21,11 @@ the rule immune to the rounding of T (a host's t + h may differ from k h in the 
 bit, and libcosim's times are whole nanoseconds). At the start time t0 (no step yet)
 the output is the value of the last switch with ``t_i <= t0``.
 
+Lead. With ``lead = n`` the output at T is the value the sequence has at T + n h: what a
+controller that computes its command one step ahead needs (quadfmu.controllers.cascade,
+whose command for T + h is computed from its inputs at T: ``lead = 1``). The step h is
+known from the first step on, so at t0 the output is still the value at t0.
+
 The model has no state besides its parameters: the output is a function of the time
 alone (a step after a restored FMU state gives what it gave the first time).
 """
@@ -38,6 +43,8 @@ TOLERANCE = 1e-3
 
 #: the default of a switch slot: time 0 s; a slot beyond ``count`` must keep it
 SLOT_TIME = 0.0
+#: the largest lead, in steps
+MAX_LEAD = 8
 
 
 class Channel:
@@ -97,7 +104,8 @@ class FlightSequence:
     def __init__(self, mode0: int = MODE_ACTIVE, mode_count: int = 0,
                  mode_t=(SLOT_TIME,) * SLOTS, mode_values=(MODE_ACTIVE,) * SLOTS,
                  enable0: bool = True, enable_count: int = 0,
-                 enable_t=(SLOT_TIME,) * SLOTS, enable_values=(True,) * SLOTS):
+                 enable_t=(SLOT_TIME,) * SLOTS, enable_values=(True,) * SLOTS, lead: int = 0):
+        self.lead = integer("lead", lead, 0, MAX_LEAD)
         self.channels = (Channel("mode", mode0, mode_count, mode_t, mode_values, _mode, MODE_ACTIVE),
                          Channel("enable", enable0, enable_count, enable_t, enable_values, _boolean, True))
         self._mode, self._enable = self.channels
@@ -111,7 +119,7 @@ class FlightSequence:
 
     def step(self, t: float, h: float) -> None:
         """Over [t, t + h): the outputs are then those at the communication point t + h."""
-        limit = t + h + h * TOLERANCE
+        limit = t + h + h * (self.lead + TOLERANCE)
         self.mode = self._mode.at(limit)
         self.enable = self._enable.at(limit)
 

@@ -2,7 +2,7 @@
 the position controller's ``mode`` and the attitude controller's ``enable`` as parameters,
 the two commands as outputs."""
 from quadfmu.controllers.position import MODE_ACTIVE
-from quadfmu.controllers.sequence import SLOT_TIME, SLOTS, FlightSequence
+from quadfmu.controllers.sequence import MAX_LEAD, SLOT_TIME, SLOTS, FlightSequence
 from quadfmu.fmus.ports import Port, scalar
 from quadfmu.fmus.slave import QuadfmuSlave
 
@@ -31,7 +31,11 @@ class QuadSequencer(QuadfmuSlave):
                    f"parameters (up to {SLOTS} switches each); with none it holds its initial values.")
     FEEDTHROUGH = False
     PARAMETERS = (_channel("mode", "Integer", MODE_ACTIVE, MODE_ACTIVE, MODE_MEANING)
-                  + _channel("enable", "Boolean", True, True, "attitude controller active"))
+                  + _channel("enable", "Boolean", True, True, "attitude controller active")
+                  + (scalar("lead", "Integer", 0, "the outputs at a communication point T are the values at "
+                                                  "T + lead h (from the first step on): 1 for a controller "
+                                                  "that computes its command one step ahead (QuadController); "
+                                                  f"0 .. {MAX_LEAD} [-]"),))
     OUTPUTS = (
         scalar("mode", "Integer", MODE_ACTIVE, f"mode for the position controller: {MODE_MEANING} [-]"),
         scalar("enable", "Boolean", True, "enable for the attitude controller: controller active [-]"),

@@ -84,6 +84,10 @@ class QuadfmuSlave(Fmi2Slave):
     INPUTS: tuple = ()
     OUTPUTS: tuple = ()
     FEEDTHROUGH = True
+    #: a controller without direct feedthrough whose outputs at t_k are the command for t_k,
+    #: computed in the step that ends there (its model's ``step``); at the start time they
+    #: follow the inputs (its model's ``initial``), as a controller's do
+    COMPUTES_AHEAD = False
     DESCRIPTION = ""
 
     def __init__(self, **kwargs):
@@ -113,13 +117,15 @@ class QuadfmuSlave(Fmi2Slave):
                              if vrs else None)
         self._publish = self._output_writer()
         self._call = None            # the model's compute or step, bound to the inputs by name
+        self._ahead = bool(self.COMPUTES_AHEAD) and not self.FEEDTHROUGH
+        self._step_call = None       # a unit that computes ahead: its model's step
         self.model = None
         self.error = None            # the message that makes this instance refuse to step
         self.time = 0.0
         # A controller's outputs are computed on demand: ``_stale`` when an input (or a
         # tunable value) was set since they were computed, ``_fresh`` while they were
         # computed from the model's present state (a doStep commits the sample and clears it).
-        self._lazy = bool(self.FEEDTHROUGH)
+        self._lazy = bool(self.FEEDTHROUGH) or self._ahead
         self._stale = self._lazy
         self._fresh = False
         self._start_error = self._packaged_start_values()
@@ -194,13 +200,15 @@ class QuadfmuSlave(Fmi2Slave):
         exec(compile(source, f"<{type(self).__name__} outputs>", "exec"), scope)
         return scope["publish"]
 
-    def _bind_model(self):
-        """The model's compute (feedthrough) or step method, called with the inputs by name:
-        ``call(t, h)``. Its leading arguments ``t`` and ``h`` (if it has them) get the
-        communication point and the step; every other argument named like an input port gets
-        that input; the rest keep their defaults. The call is generated once from the input
-        table and the method's signature (no per-step loop over the ports)."""
-        method = getattr(self.model, "compute" if self._lazy else "step")
+    def _bind_model(self, name=None):
+        """The model's compute (feedthrough) or step method (or the method ``name``), called
+        with the inputs by name: ``call(t, h)``. Its leading arguments ``t`` and ``h`` (if it
+        has them) get the communication point and the step; every other argument named like
+        an input port gets that input; the rest keep their defaults. The call is generated
+        once from the input table and the method's signature (no per-step loop over the ports)."""
+        if name is None:
+            name = "initial" if self._ahead else "compute" if self.FEEDTHROUGH else "step"
+        method = getattr(self.model, name)
         ports = {port.name: port for port in self.INPUTS}
         params = list(inspect.signature(method).parameters.values())
         lead = []
@@ -237,7 +245,7 @@ class QuadfmuSlave(Fmi2Slave):
                 unknown.set("dependencies", "")
         # initial values: a controller's outputs follow its inputs and parameters, a plant's
         # or a source's follow its parameters (its initial state)
-        known = sorted(inputs + params) if self.FEEDTHROUGH else params
+        known = sorted(inputs + params) if self.FEEDTHROUGH or self.COMPUTES_AHEAD else params
         initial = SubElement(structure, "InitialUnknowns")
         for name in sorted((n for port in self.OUTPUTS for n in port.names), key=index.get):
             SubElement(initial, "Unknown", index=str(index[name]),
@@ -408,7 +416,11 @@ class QuadfmuSlave(Fmi2Slave):
             self._publish(self.model)
 
     def step(self, t: float, h: float):
-        """A slave without feedthrough: integrate over [t, t+h) and publish the outputs at t+h."""
+        """A slave without feedthrough: integrate over [t, t+h) and publish the outputs at t+h
+        (a unit that computes ahead: the command its model's step returns for t+h)."""
+        if self._ahead:
+            self._publish(self._step_call(t, h))
+            return
         self._call(t, h)
         self._publish(self.model)
 
@@ -477,6 +489,8 @@ class QuadfmuSlave(Fmi2Slave):
         self._initialize(report=True)
         if self._lazy and self.model is not None:
             self._refresh(None)
+        if self._ahead:                         # from now on the outputs follow the steps
+            self._lazy = self._stale = False
         self._initialized = True                # fixed parameters are frozen from now on
         self._checked = {key: None for key in self._checked}
 
@@ -491,6 +505,8 @@ class QuadfmuSlave(Fmi2Slave):
         try:
             self.model = self.make_model(self.parameters())
             self._call = self._bind_model()
+            if self._ahead:
+                self._step_call = self._bind_model("step")
             self.start()
         except ParameterError as exc:
             self._not_initialized(f"{self.instance_name}: invalid parameter "
@@ -561,7 +577,7 @@ class QuadfmuSlave(Fmi2Slave):
     # -- FMU state ---------------------------------------------------------
     def _get_fmu_state(self):
         return {"values": list(self._values), "time": self.time, "error": self.error,
-                "outputs": (self._stale, self._fresh),
+                "outputs": (self._stale, self._fresh, self._lazy),
                 "model": None if self.model is None else list(self.model_state())}
 
     def _set_fmu_state(self, state):
@@ -569,11 +585,13 @@ class QuadfmuSlave(Fmi2Slave):
             self._values[:] = state["values"]
             self.time = state["time"]
             self.error = state["error"]
-            self._stale, self._fresh = state["outputs"]
+            self._stale, self._fresh, self._lazy = state["outputs"]
             if state["model"] is not None:
                 if self.model is None:
                     self.model = self.make_model(self.parameters())
                     self._call = self._bind_model()
+                    if self._ahead:
+                        self._step_call = self._bind_model("step")
                 self.set_model_state(state["model"])
         except Exception as exc:   # a state this FMU cannot take: refuse to step, never fmi2Fatal
             self.model = None

@@ -75,7 +75,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .ordering import stepping_order
+from .ordering import exchanged_at_points, stepping_order
 from .resolve import ModelInfo, ResolvedSystem, Variable, resolve_system
 from . import metrics as _metrics
 from .fmi2 import status_name
@@ -107,6 +107,11 @@ class Plan:
     abort_cols: list[int]
     max_abs: float
     n_steps: int
+    # Gauss-Seidel: buffer columns past the recorded ones that hold, during a step, the
+    # value at its communication point of an output without feedthrough whose unit steps
+    # before a destination (``held[i]`` copies column ``held_from[i]`` before every step)
+    held: np.ndarray | None = None
+    held_from: np.ndarray | None = None
 
 
 def make_plan(system: ResolvedSystem, algorithm: str) -> Plan:
@@ -118,8 +123,13 @@ def make_plan(system: ResolvedSystem, algorithm: str) -> Plan:
         offsets[name] = pos
         pos += len(system.record_vars[name])
     inputs: dict[str, list[tuple[Variable, int]]] = {n: [] for n in system.fmus}
+    at_points = {id(link) for link in exchanged_at_points(system, order)} if algorithm == "gauss-seidel" else set()
+    held: dict[int, int] = {}                     # source column -> its held column
     for link in system.links:
-        inputs[link.dst_fmu].append((link.dst, col[f"{link.src_fmu}.{link.src.name}"]))
+        c = col[f"{link.src_fmu}.{link.src.name}"]
+        if id(link) in at_points:
+            c = held.setdefault(c, len(col) + len(held))
+        inputs[link.dst_fmu].append((link.dst, c))
     h, t0, n = sc.step_size, sc.start_time, sc.n_steps
     evs = []
     for index, t, sets in system.events:
@@ -138,7 +148,9 @@ def make_plan(system: ResolvedSystem, algorithm: str) -> Plan:
     return Plan(system=system, algorithm=algorithm, order=order, init_order=init_order,
                 offsets=offsets, inputs=inputs,
                 events=[(k, fmu, pairs) for k, _, _, fmu, pairs in evs],
-                abort_cols=abort_cols, max_abs=max_abs, n_steps=n)
+                abort_cols=abort_cols, max_abs=max_abs, n_steps=n,
+                held=np.array(list(held.values()), dtype=np.intp) if held else None,
+                held_from=np.array(list(held), dtype=np.intp) if held else None)
 
 
 # --------------------------------------------------------------------------- resolution
@@ -304,6 +316,8 @@ def _final_step(units: Mapping[str, Any], plan: Plan, final_units: Sequence[str]
     carried = buf.copy()             # Jacobi: every input reads the values before the step
     try:
         if gs:
+            if plan.held is not None:
+                buf[plan.held] = buf[plan.held_from]
             for name in plan.order:
                 if name in final_units:
                     _ok(units[name].set_and_step(t, h), units[name])
@@ -404,7 +418,7 @@ class Session:
         # in doStep)
         final_units = [name for name in system.fmus
                        if any(system.infos[name].has_feedthrough(o) for o in system.infos[name].outputs)]
-        buf = np.zeros(n_sig)
+        buf = np.zeros(n_sig + (len(plan.held) if plan.held is not None else 0))
         # raw[0]: read after initialization; raw[k + 1]: read after step k; one extra row
         # for the step from the last point, which completes the signals sampled at t_N
         raw = np.empty((n + 2, n_sig))
@@ -423,7 +437,7 @@ class Session:
             message = str(e) if phase == "initialization" or e.call != "fmi2Instantiate" else \
                 f"{e.unit}: instantiation failed: {e.message}"
         else:
-            raw[0] = buf
+            raw[0] = buf[:n_sig]
             stepped = self._step(plan, buf, raw)
             if stepped.error is not None:
                 status, failure, message = RunStatus.FAILED, _failure(stepped.error, "step"), str(stepped.error)
@@ -436,7 +450,7 @@ class Session:
             # the signals sampled at t_{rows-1} come from the read after step rows-1; after
             # the last step the units with feedthrough take one more step (and only they)
             if rows == filled:
-                raw[filled] = _final_step(units, plan, final_units, buf, t0 + (filled - 1) * h, h)
+                raw[filled] = _final_step(units, plan, final_units, buf, t0 + (filled - 1) * h, h)[:n_sig]
         elif rows:
             raw[rows] = np.nan       # not computed: the run stopped at that point
         values = align_rows(raw[:rows + 1], at_start) if rows else np.empty((0, n_sig))
@@ -484,6 +498,8 @@ class Session:
         for name in plan.init_order:
             _ok(units[name].read_outputs(), units[name])
         for _ in range(MAX_INIT_PASSES):
+            if plan.held is not None:
+                buf[plan.held] = buf[plan.held_from]
             before = buf.copy()
             _exchange(units, plan.init_order, True)
             if np.array_equal(before, buf, equal_nan=True):
@@ -509,7 +525,11 @@ class Session:
         next_check = check_every
         checked = 0
         w0 = _time.perf_counter()
+        held, held_from = plan.held, plan.held_from
+        rec = buf[:raw.shape[1]]       # the recorded columns (a view)
         for k in range(n):
+            if held is not None:       # the values at t_k of outputs stepped before their destinations
+                buf[held] = buf[held_from]
             if k == next_ev:
                 try:
                     while ev_i < len(events) and events[ev_i][0] == k:
@@ -535,7 +555,7 @@ class Session:
                 if err.t is None:
                     err.t = t
                 return self._stopped(plan, raw, checked, k, w0, err)
-            raw[k + 1] = buf
+            raw[k + 1] = rec
             if k >= next_check:
                 next_check = k + check_every
                 bad = _first_bad_row(raw, checked, k + 2, plan.abort_cols, plan.max_abs)

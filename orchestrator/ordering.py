@@ -1,6 +1,9 @@
 """The stepping order of a system's units under Gauss-Seidel, from its connections and
 each output's direct feedthrough (ModelStructure/Outputs), and the order of the
-initialization exchange; a loop that cannot be ordered is refused, naming it."""
+initialization exchange; a loop of connections that all have direct feedthrough (an
+algebraic loop) is refused, naming it. A loop through an output without direct
+feedthrough is ordered by the connections with feedthrough, and its other connections
+carry the value of the communication point (:func:`exchanged_at_points`)."""
 from __future__ import annotations
 
 import heapq
@@ -8,7 +11,7 @@ from typing import Mapping, Sequence
 
 from .resolve import ResolvedSystem
 
-__all__ = ["stepping_order"]
+__all__ = ["stepping_order", "exchanged_at_points"]
 
 
 def _precedence(system: ResolvedSystem, feedthrough_only: bool):
@@ -90,25 +93,27 @@ def stepping_order(system: ResolvedSystem, algorithm: str = "gauss-seidel") -> t
                                       f"{link.dst_fmu}.{link.dst.name} has direct feedthrough)")
     edges, _ = _precedence(system, feedthrough_only=False)
     order, rest = _toposort(names, edges)
-    if rest:
-        cycle = _find_cycle(rest, edges)
-        steps = list(zip(cycle, cycle[1:] + cycle[:1]))
-        reasons = [edges[a][b][0] for a, b in steps]
-        loop = " -> ".join(cycle + cycle[:1])
-        if all(kind == "ft" for kind, _ in reasons):
-            conns = ", ".join(f"{l.src_fmu}.{l.src.name} -> {l.dst_fmu}.{l.dst.name}" for _, l in reasons)
-            raise sc.error("connections", f"algebraic loop {loop} cannot be ordered{where} (all of "
-                                          f"these outputs have direct feedthrough: {conns})")
-        parts = []
-        for (a, b), (kind, l) in zip(steps, reasons):
-            if kind == "ft":
-                parts.append(f"{a} before {b} ({l.src_fmu}.{l.src.name} -> {l.dst_fmu}.{l.dst.name} "
-                             "has direct feedthrough)")
-            else:
-                parts.append(f"{a} before {b} ({l.src_fmu}.{l.src.name} has no direct feedthrough, "
-                             f"so {a} samples it before {b} steps)")
-        raise sc.error("connections", f"loop {loop} cannot be ordered for Gauss-Seidel{where}: "
-                                      + "; ".join(parts) + " (algorithm = \"jacobi\" can run it)")
-    return order, init_order
+    if not rest:
+        return order, init_order
+    if not init_rest:
+        # A loop through an output without direct feedthrough: no order lets every unit
+        # sample such an output before its source steps, so those connections carry the
+        # value of the communication point (exchanged_at_points), and the order follows the
+        # connections with direct feedthrough alone, which have no loop.
+        return init_order, init_order
+    cycle = _find_cycle(init_rest, ft_edges)
+    steps = list(zip(cycle, cycle[1:] + cycle[:1]))
+    conns = ", ".join(f"{l.src_fmu}.{l.src.name} -> {l.dst_fmu}.{l.dst.name}"
+                      for l in (ft_edges[a][b][0][1] for a, b in steps))
+    loop = " -> ".join(cycle + cycle[:1])
+    raise sc.error("connections", f"algebraic loop {loop} cannot be ordered{where} (all of "
+                                  f"these outputs have direct feedthrough: {conns})")
 
 
+def exchanged_at_points(system: ResolvedSystem, order: Sequence[str]) -> list:
+    """The connections from an output without direct feedthrough whose source steps before
+    their destination in ``order``: under Gauss-Seidel they carry the source's value at the
+    communication point t, as every such connection does, not the one at t + h."""
+    rank = {n: i for i, n in enumerate(order)}
+    return [link for link in system.links
+            if not link.feedthrough and link.src_fmu != link.dst_fmu and rank[link.src_fmu] < rank[link.dst_fmu]]
