@@ -38,7 +38,7 @@ from __future__ import annotations
 
 from quadfmu.plant.dynamics import QuadrotorPlant
 from quadfmu.plant.kinematics import ZERO3, Quat, Vec3
-from quadfmu.plant.validation import integer
+from quadfmu.plant.validation import integer, one_of
 from .attitude import AttitudeCommand, BacksteppingAttitudeController
 from .position import PositionCommand, PositionControllerBase
 
@@ -47,6 +47,10 @@ MAX_HORIZON = 8
 
 #: one command as the vehicle applies it: thrust T (N) and torque tau (N m, body frame)
 Actuation = tuple[float, Vec3]
+#: what the prediction takes for the vehicle's unknown acceleration bias b (``predict_bias``):
+#: "zero", the nominal model (2); "integral", the bias the position law's integral action
+#: cancels at its present state, s(k_eta eta, eps2 k_min) (b = s2 at the equilibrium of (49))
+PREDICT_BIAS = ("zero", "integral")
 
 
 class CascadeCommand:
@@ -108,12 +112,16 @@ class PredictiveCascade:
     predicted as the plant behaves."""
 
     def __init__(self, position: PositionControllerBase, attitude: BacksteppingAttitudeController,
-                 predictor: QuadrotorPlant, horizon: int = 1, preview: int = 1) -> None:
+                 predictor: QuadrotorPlant, horizon: int = 1, preview: int = 1,
+                 predict_bias: str = "integral") -> None:
         self.position = position
         self.attitude = attitude
         self.predictor = predictor
         self.horizon = integer("horizon", horizon, 0, MAX_HORIZON)
         self.preview_steps = integer("preview", preview, 0, MAX_HORIZON)
+        self.predict_bias = one_of("predict_bias", predict_bias, PREDICT_BIAS)
+        self._bias_from_integral = predict_bias == "integral"
+        self._k_min = 0.0                        # k_min of the sample in effect
         self.reset()
 
     def reset(self) -> None:
@@ -137,6 +145,7 @@ class PredictiveCascade:
         """The command at the start time, from the inputs there (no prediction); it becomes
         the command in effect. May be called again for other inputs before the first step."""
         cmd = self._sample(p, v, q, w, p_d, v_d, a_d, j_d, s_d, psi_d, psi_d_dot, psi_d_ddot, mode, enable)
+        self._k_min = cmd.k_min
         self._started = True
         self._issued = [cmd.actuation] * self.horizon
         return cmd
@@ -153,16 +162,18 @@ class PredictiveCascade:
         self.attitude.advance(h)
         if self.horizon:
             model = self.predictor
+            b = self.position.integral_bias(self._k_min) if self._bias_from_integral else ZERO3
             # at rest on the model's ground (if it has one), as the plant starts a step there
             landed = model.ground and p[2] >= 0.0 and v == ZERO3 and w == ZERO3
             model.set_state((*p, *v, *q, *w, 1.0 if landed else 0.0))
             for T, tau in self._issued:
-                model.step(h, T, tau)
+                model.step(h, T, tau, b)
             p, v, q, w = model.p, model.v, model.q, model.w
         if self.preview_steps:
             p_d, v_d, a_d, j_d, s_d, psi_d, psi_d_dot, psi_d_ddot = preview(
                 self.preview_steps * h, p_d, v_d, a_d, j_d, s_d, psi_d, psi_d_dot, psi_d_ddot)
         cmd = self._sample(p, v, q, w, p_d, v_d, a_d, j_d, s_d, psi_d, psi_d_dot, psi_d_ddot, mode, enable)
+        self._k_min = cmd.k_min
         if self.horizon:
             self._issued = self._issued[1:] + [cmd.actuation]
         return cmd
@@ -173,15 +184,16 @@ class PredictiveCascade:
         pos = [*self.position.state(), *self.position.computed_w_d_dot()]
         att = self.attitude.state()
         issued = [x for T, tau in self._issued for x in (T, *tau)]
-        return [float(self._started), float(len(pos)), *pos, float(len(att)), *att, *issued]
+        return [float(self._started), self._k_min, float(len(pos)), *pos, float(len(att)), *att, *issued]
 
     def set_state(self, state: object) -> None:
         s = [float(x) for x in state]  # type: ignore[attr-defined]
-        n = int(s[1])
-        self.position.set_state(s[2:2 + n - 3])
-        self.position.set_computed_w_d_dot(s[2 + n - 3:2 + n])
-        m = int(s[2 + n])
-        self.attitude.set_state(s[3 + n:3 + n + m])
-        rest = s[3 + n + m:]
+        self._k_min = s[1]
+        n = int(s[2])
+        self.position.set_state(s[3:3 + n - 3])
+        self.position.set_computed_w_d_dot(s[3 + n - 3:3 + n])
+        m = int(s[3 + n])
+        self.attitude.set_state(s[4 + n:4 + n + m])
+        rest = s[4 + n + m:]
         self._issued = [(rest[i], (rest[i + 1], rest[i + 2], rest[i + 3])) for i in range(0, len(rest), 4)]
         self._started = s[0] != 0.0

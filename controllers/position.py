@@ -344,6 +344,12 @@ class PositionControllerBase:
         """The integrator state reported as the ``eta`` output (inertial)."""
         return ZERO3
 
+    def integral_bias(self, k_min: float) -> Vec3:
+        """The bias b (inertial) that the law's integral action cancels at its present state:
+        s(k_eta eta, eps2 k_min) for the saturated law, whose equilibrium of (49) has b = s2;
+        0 for a law without integral action."""
+        return ZERO3
+
     def hold(self) -> None:
         """Called instead of the law while the controller is not active."""
 
@@ -582,6 +588,13 @@ class SaturatedPositionController(IntegralState):
         self._eta_dot = eta_dot
         ctx = _SaturatedLawContext(u1, u2, s1, x_v, u_sl, y, cc, kap1, beta1, r1, k1, k2, eta_dot, My)
         return u_sl, ctx
+
+    def integral_bias(self, k_min: float) -> Vec3:
+        if not self.use_integral:
+            return ZERO3
+        k_eta = self._gains[2]
+        eta = self.eta
+        return S.sat((k_eta * eta[0], k_eta * eta[1], k_eta * eta[2]), self.eps2 * k_min, self.p)
 
     def bias_hat(self, ctx: _SaturatedLawContext) -> Vec3:
         """s(k_eta eta, eps2 k_min): at the equilibrium of (49) it cancels the bias, b = s2."""

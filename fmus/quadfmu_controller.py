@@ -38,6 +38,9 @@ class QuadController(QuadfmuSlave):
                                            "vehicle at rest on it stays while the thrust does not lift it [-]"),
         vector("tau_max", "largest |torque| per body axis the prediction applies, as the vehicle's "
                           "actuators clip it (QuadPlant's tau_max); 0: no limit [N m], body frame"),
+        scalar("predict_bias", "String", "integral", "the acceleration bias b the prediction assumes: 'zero' "
+                                                 "(the nominal model (2)), or 'integral' = s(k_eta eta, eps2 "
+                                                 "k_min), the bias the integral action (46) cancels [-]"),
     )
     INPUTS = POSITION_CONTROLLER_INPUTS + (
         scalar("enable", "Boolean", True, "attitude law active; when false tau = 0 and its integrator "
@@ -58,5 +61,6 @@ class QuadController(QuadfmuSlave):
             conversion=P["conversion"], use_integral=P["use_attitude_integral"])
         predictor = QuadrotorPlant(m=P["m"], J=P["J"], g=P["g"], ground=P["ground"], substeps=P["substeps"],
                                    T_max=P["T_max"], tau_max=P["tau_max"])
-        return PredictiveCascade(position, attitude, predictor, horizon=P["horizon"], preview=P["preview"])
+        return PredictiveCascade(position, attitude, predictor, horizon=P["horizon"], preview=P["preview"],
+                                 predict_bias=P["predict_bias"])
 

@@ -16,7 +16,7 @@ from typing import Any, Iterable, Mapping, NamedTuple, Sequence
 from .schema import (_FMU_KEY_RE, ALGORITHMS, CLAIM_ROLES, COMPARISON_OPS, METRIC_KINDS, PLOT_KINDS,
                      RESERVED_RESULT_KEYS, AbortSpec, AgreeSpec, ClaimSpec, ComparisonSpec, ConnectionSpec,
                      CriterionSpec, EventSpec, FmuSpec, MetricSpec, PlotSpec, Scenario,
-                     ScenarioError, VariantSpec, split_signal)
+                     ScenarioError, SystemSpec, VariantSpec, split_signal)
 
 # --------------------------------------------------------------------------- TOML reading
 
@@ -261,18 +261,26 @@ def _absolute_paths(data: dict[str, Any], folder: Path) -> None:
         for v in variants.values():
             if isinstance(v, dict):
                 fix_fmus(v.get("fmus"))
+                system = v.get("system")
+                if isinstance(system, str) and system.strip() and not Path(system).expanduser().is_absolute():
+                    v["system"] = str((folder / Path(system).expanduser()).resolve())
 
 
 def _merge(base: dict[str, Any], child: dict[str, Any], file: str, top: bool = True) -> dict[str, Any]:
     """``child`` over ``base``: tables merge key by key (a child's ``{ remove = true }``
-    deletes the base's key); the arrays of KEYED_ARRAYS merge entry by entry (see
-    :func:`_merge_keyed`); any other value of the child replaces the base's."""
+    deletes the base's key, a child's table with ``replace = true`` takes its place whole);
+    the arrays of KEYED_ARRAYS merge entry by entry (see :func:`_merge_keyed`); any other
+    value of the child replaces the base's."""
     out = dict(base)
     for k, v in child.items():
         if isinstance(v, dict) and v == {"remove": True}:     # drop the base's entry
             if k not in out:
                 raise ScenarioError(file, k, "remove: the scenario it extends has no such key")
             del out[k]
+        elif isinstance(v, dict) and v.get("replace") is True:    # the base's entry replaced whole
+            if k not in out:
+                raise ScenarioError(file, f"{k}.replace", "the scenario it extends has no such key")
+            out[k] = {kk: vv for kk, vv in v.items() if kk != "replace"}
         elif k in out and isinstance(out[k], dict) and isinstance(v, dict):
             out[k] = _merge(out[k], v, file, top=False)
         elif top and k in KEYED_ARRAYS and isinstance(v, list) and isinstance(out.get(k), list):
@@ -369,7 +377,7 @@ def parse_scenario(data: Mapping[str, Any], file: str = "<scenario>",
     record = _parse_record(top, refs)
     abort = _parse_abort(top, refs)
     metrics = _parse_metrics(top, refs, run)
-    variants = _parse_variants(top, fmus, base_dir)
+    variants = _parse_variants(top, fmus, base_dir, file)
     criteria = _parse_criteria(top, metrics, variants)
     plots = _parse_plots(top, refs)
     comparisons = _parse_comparisons(top, metrics, variants)
@@ -548,7 +556,8 @@ def _parse_metrics(top: _Table, refs: _References, run: _Run) -> dict[str, Metri
     return metrics
 
 
-def _parse_variants(top: _Table, fmus: Mapping[str, FmuSpec], base_dir: Path) -> dict[str, VariantSpec]:
+def _parse_variants(top: _Table, fmus: Mapping[str, FmuSpec], base_dir: Path,
+                    file: str) -> dict[str, VariantSpec]:
     variants: dict[str, VariantSpec] = {}
     if "variants" not in top.data:
         return variants
@@ -556,7 +565,7 @@ def _parse_variants(top: _Table, fmus: Mapping[str, FmuSpec], base_dir: Path) ->
     if not vt.data:
         raise vt.err(None, "define at least one variant or leave the table out")
     for vname in vt.data:
-        variants[vname] = _parse_variant(vt.table(vname), vname, fmus, base_dir)
+        variants[vname] = _parse_variant(vt.table(vname), vname, fmus, base_dir, file)
     vt.done(list(variants))
     return variants
 
@@ -835,16 +844,21 @@ def _parse_plot(pt: _Table, index: int) -> PlotSpec:
                     overlay=overlay, hline=hline, invert=invert, unwrap=unwrap)
 
 
-def _parse_variant(vt: _Table, name: str, fmus: Mapping[str, FmuSpec], base_dir: Path) -> VariantSpec:
+def _parse_variant(vt: _Table, name: str, fmus: Mapping[str, FmuSpec], base_dir: Path,
+                   file: str) -> VariantSpec:
     label = vt.string("label", name)
     description = vt.string("description", "")
+    system = _parse_system(vt, base_dir, file)
+    if system is not None:
+        fmus = system.fmus
     out: dict[str, dict[str, Any]] = {}
     if "fmus" in vt.data:
         ft = vt.table("fmus")
         for key in ft.data:
             if key not in fmus:
+                where = f"the FMUs of its system {system.file}" if system is not None else "[fmus]"
                 raise ft.err(key, f"unknown FMU {key!r} ({_suggest(key, fmus)}); "
-                                  "a variant can only change FMUs of [fmus]")
+                                  f"a variant can only change {where}")
             one = ft.table(key)
             entry: dict[str, Any] = {}
             fmu = one.string("fmu", None)
@@ -857,5 +871,27 @@ def _parse_variant(vt: _Table, name: str, fmus: Mapping[str, FmuSpec], base_dir:
             one.done(("fmu", "parameters", "files"))
             out[key] = entry
         ft.done(list(out))
-    vt.done(("label", "description", "fmus"))
-    return VariantSpec(name=name, label=label, description=description, fmus=out)
+    vt.done(("label", "description", "system", "fmus"))
+    return VariantSpec(name=name, label=label, description=description, fmus=out, system=system)
+
+
+def _parse_system(vt: _Table, base_dir: Path, file: str) -> SystemSpec | None:
+    """A variant's ``system = "file.toml"``: the FMUs, connections and [[agree]] entries of
+    that scenario file (relative to the scenario's folder; it may extend another), checked as
+    that file's own."""
+    name = vt.string("system", None)
+    if name is None:
+        return None
+    if not name.strip():
+        raise vt.err("system", "must name a scenario file")
+    path = (base_dir / Path(name).expanduser()).resolve()
+    if not path.is_file():
+        raise vt.err("system", f"{name!r}: file not found ({path})")
+    shown = name if not Path(name).is_absolute() else (
+        str(path.relative_to(base_dir)) if path.is_relative_to(base_dir) else str(path))
+    data = read_scenario_data(path, shown)
+    top = _Table(shown, "", {k: data[k] for k in ("fmus", "connections", "agree") if k in data})
+    fmus = _parse_fmus(top.table("fmus"), path.parent)
+    refs = _References(shown, fmus)
+    return SystemSpec(file=shown, fmus=fmus, connections=_parse_connections(top, refs),
+                      agree=_parse_agree(top, refs))

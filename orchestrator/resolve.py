@@ -209,8 +209,10 @@ class _Resolver:
     def parameters(self) -> dict[str, list[tuple[Variable, Any]]]:
         parameters: dict[str, list[tuple[Variable, Any]]] = {}
         for name, spec in self.fmus.items():
+            have = self.infos[name].variables
             parameters[name] = [self.start_value(name, spec, pname, value)
-                                for pname, value in spec.parameters.items()]
+                                for pname, value in spec.parameters.items()
+                                if pname in have or pname not in spec.optional]
         return parameters
 
     def start_value(self, name: str, spec: FmuSpec, pname: str, value: Any) -> tuple[Variable, Any]:
@@ -232,7 +234,7 @@ class _Resolver:
         """The scalar links of [[connections]], and the link into each connected input."""
         links: list[Link] = []
         into: dict[tuple[str, str], Link] = {}
-        for c in self.scenario.connections:
+        for c in self.scenario.connections_for_variant(self.variant):
             for key, sf, sv, tf, tv in self.connection_pairs(c):
                 link = self.link(key, sf, sv, tf, tv, into)
                 into[(tf, tv.name)] = link
@@ -365,7 +367,7 @@ class _Resolver:
         """A note for each [[agree]] entry whose variables start with different values (as
         set here, else their start values)."""
         notes = []
-        for a in self.scenario.agree:
+        for a in self.scenario.agree_for_variant(self.variant):
             values = []
             for j, sig in enumerate(a.variables):
                 fmu, var = split_signal(sig)

@@ -111,6 +111,9 @@ class FmuSpec:
     key: str                       # e.g. "fmus.plant" or "variants.x.fmus.plant"
     base_dir: Path                 # for relative .fmu paths
     files: frozenset[str] = frozenset()   # parameters given under files = {...}
+    # parameters a variant's system takes from the scenario's FMU of the same key, another
+    # model: left out where this model has no such variable (the scenario's run checks them)
+    optional: frozenset[str] = frozenset()
 
     @property
     def is_path(self) -> bool:
@@ -265,6 +268,17 @@ class VariantSpec:
     label: str
     description: str
     fmus: dict[str, dict[str, Any]]   # fmu key -> {"fmu": str|None, "parameters": {...}}
+    # ``system = "file.toml"``: the variant flies that file's FMUs, connections and [[agree]]
+    system: "SystemSpec | None" = None
+
+
+@dataclass
+class SystemSpec:
+    """The FMUs, connections and [[agree]] entries of another scenario file, flown by a variant."""
+    file: str
+    fmus: dict[str, "FmuSpec"]
+    connections: list["ConnectionSpec"]
+    agree: list["AgreeSpec"]
 
 
 @dataclass
@@ -314,12 +328,15 @@ class Scenario:
         return ScenarioError(self.file, key, message)
 
     def fmus_for_variant(self, variant: str | None) -> dict[str, FmuSpec]:
-        """The FMU specs of the base system with a variant's replacements applied."""
+        """The FMU specs of the system a variant flies, with its replacements applied: the
+        scenario's own, or those of the variant's ``system`` file, where an FMU takes the
+        parameters of the scenario's FMU of the same key too (over its own; those of another
+        model only where it has them)."""
         if variant is None:
             return dict(self.fmus)
         v = self.variants[variant]
         out: dict[str, FmuSpec] = {}
-        for name, spec in self.fmus.items():
+        for name, spec in self._variant_base_fmus(v).items():
             override = v.fmus.get(name)
             if not override:
                 out[name] = spec
@@ -330,8 +347,34 @@ class Scenario:
             fmu = override.get("fmu") or spec.fmu
             key = f"variants.{variant}.fmus.{name}" if override.get("fmu") else spec.key
             out[name] = FmuSpec(name=name, fmu=fmu, parameters=params, key=key,
-                                base_dir=spec.base_dir, files=frozenset(files))
+                                base_dir=spec.base_dir, files=frozenset(files),
+                                optional=spec.optional - set(override.get("parameters", {})))
         return out
+
+    def _variant_base_fmus(self, v: VariantSpec) -> dict[str, FmuSpec]:
+        if v.system is None:
+            return self.fmus
+        out: dict[str, FmuSpec] = {}
+        for name, spec in v.system.fmus.items():
+            own = self.fmus.get(name)
+            if own is not None:
+                same = own.fmu == spec.fmu
+                spec = FmuSpec(name=name, fmu=spec.fmu, parameters={**spec.parameters, **own.parameters},
+                               key=own.key if same else spec.key, base_dir=spec.base_dir,
+                               files=frozenset((spec.files - set(own.parameters)) | own.files),
+                               optional=frozenset() if same else frozenset(set(own.parameters) - set(spec.parameters)))
+            out[name] = spec
+        return out
+
+    def connections_for_variant(self, variant: str | None) -> list[ConnectionSpec]:
+        """The connections of the system a variant flies (see :meth:`fmus_for_variant`)."""
+        v = self.variants[variant] if variant is not None else None
+        return list(v.system.connections) if v is not None and v.system is not None else list(self.connections)
+
+    def agree_for_variant(self, variant: str | None) -> list[AgreeSpec]:
+        """The [[agree]] entries of the system a variant flies."""
+        v = self.variants[variant] if variant is not None else None
+        return list(v.system.agree) if v is not None and v.system is not None else list(self.agree)
 
 
 def split_signal(name: str) -> tuple[str, str]:

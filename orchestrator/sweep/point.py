@@ -59,7 +59,8 @@ def scenario_for_variant(scenario: Scenario, variant: str | None) -> Scenario:
     criteria = [_replace(c, variants=None) for c in scenario.criteria
                 if c.variants is None or variant in c.variants]
     return _replace(scenario, fmus=scenario.fmus_for_variant(variant), variants={},
-                    comparisons=[], criteria=criteria)
+                    connections=scenario.connections_for_variant(variant),
+                    agree=scenario.agree_for_variant(variant), comparisons=[], criteria=criteria)
 
 
 def with_fmu_paths(scenario: Scenario, paths: Mapping[str, str]) -> Scenario:
