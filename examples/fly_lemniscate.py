@@ -35,7 +35,7 @@ def main(argv=None):
     print(f"final ||e_p||: {1e3 * m['final_error_m']:.4f} mm (the error keeps decaying, Theorem 4)")
 
     t = result.time
-    e = np.column_stack([result.signals[f"position.e_p_{a}"] for a in "xyz"])
+    e = np.column_stack([result.signals[f"plant.p_{a}"] - result.signals[f"reference.p_d_{a}"] for a in "xyz"])
     after = t >= 15.0
     print(f"largest ||e_p|| from 15 s: {1e3 * np.linalg.norm(e[after], axis=1).max():.2f} mm")
 

@@ -95,7 +95,7 @@ def test_set_is_the_scenario_file_saying_it(tmp_path, capsys):
         (tmp_path / "cli" / "timeseries.csv").read_bytes()
     assert json.loads((tmp_path / "api" / "scenario.json").read_text())["fmus"]["plant"]["parameters"]["m"] == 0.57
     # the controller still assumes 0.55 kg: the run says so, as the file's run does
-    assert any("plant.m = 0.57 and position.m = 0.55 differ" in n for n in result.raw.notes)
+    assert any("plant.m = 0.57 and controller.m = 0.55 differ" in n for n in result.raw.notes)
     # the untouched scenario flies the paper's mass: a copy is independent
     other = quadfmu.load_scenario("waypoints")
     assert other.get("plant.m") == 0.55 and sc.copy().get("plant.m") == 0.57
@@ -127,7 +127,7 @@ def _cli_error(capsys, argv) -> str:
 
 
 @pytest.mark.parametrize("override, value", [("plant.mm", 0.6), ("plant.m", "heavy"),
-                                              ("position.e_p_x", 1.0)])
+                                              ("controller.e_p_x", 1.0)])
 def test_bad_input_is_a_value_error_with_the_line_the_command_line_prints(tmp_path, capsys,
                                                                           override, value):
     """An unknown parameter, a value of the wrong type, an output: set() raises at once,

@@ -66,10 +66,10 @@ def test_new_kinds_and_reduce_are_validated():
 
 
 # ---------------------------------------------------------------------- [[agree]]
-def _lemniscate_with(plant=None, position=None, agree=None):
+def _lemniscate_with(plant=None, controller=None, agree=None):
     sc = load_scenario(SCENARIOS / "lemniscate.toml")
     fmus = dict(sc.fmus)
-    for name, extra in (("plant", plant), ("position", position)):
+    for name, extra in (("plant", plant), ("controller", controller)):
         if extra:
             fmus[name] = dataclasses.replace(fmus[name], parameters={**fmus[name].parameters, **extra})
     return dataclasses.replace(sc, fmus=fmus, agree=sc.agree if agree is None else agree)
@@ -78,29 +78,29 @@ def _lemniscate_with(plant=None, position=None, agree=None):
 def test_agree_notes_name_the_values_that_differ():
     sc = _lemniscate_with(plant={"m": 0.6})
     _, system, _ = prepare_system(sc, slave_classes(), True)
-    assert system.notes == ["plant.m = 0.6 and position.m = 0.55 differ (agree[0]): the position "
+    assert system.notes == ["plant.m = 0.6 and controller.m = 0.55 differ (agree[0]): the "
                             "controller assumes another mass than the plant has"]
     _, system, _ = prepare_system(_lemniscate_with(), slave_classes(), True)
     assert system.notes == []
 
 
 def test_agree_takes_the_start_value_of_a_parameter_the_scenario_does_not_set():
-    sc = _lemniscate_with(position={"g": 9.80665})
-    sc.fmus["attitude"] = dataclasses.replace(
-        sc.fmus["attitude"], parameters={k: v for k, v in sc.fmus["attitude"].parameters.items()
-                                         if k != "J_zz"})
+    sc = _lemniscate_with(controller={"g": 9.80665})
+    sc.fmus["controller"] = dataclasses.replace(
+        sc.fmus["controller"], parameters={k: v for k, v in sc.fmus["controller"].parameters.items()
+                                           if k != "J_zz"})
     sc.fmus["plant"] = dataclasses.replace(sc.fmus["plant"], parameters={**sc.fmus["plant"].parameters,
                                                                          "J_zz": 6e-3})
     _, system, _ = prepare_system(sc, slave_classes(), True)
-    assert system.notes[0].startswith("plant.g = 9.81, position.g = 9.80665 and attitude.g = 9.81 differ")
-    # attitude.J_zz is not in the scenario: its start value 5.3e-3 from the model description
-    assert system.notes[1].startswith("plant.J_zz = 0.006 and attitude.J_zz = 0.0053 differ (agree[4])")
+    assert system.notes[0].startswith("plant.g = 9.81 and controller.g = 9.80665 differ")
+    # controller.J_zz is not in the scenario: its start value 5.3e-3 from the model description
+    assert system.notes[1].startswith("plant.J_zz = 0.006 and controller.J_zz = 0.0053 differ (agree[4])")
 
 
 def test_agree_tolerance():
     from quadfmu.orchestrator.schema import AgreeSpec
     sc = _lemniscate_with(plant={"m": 0.55 * (1 + 1e-7)},
-                          agree=[AgreeSpec(0, ["plant.m", "position.m"], "", 1e-6)])
+                          agree=[AgreeSpec(0, ["plant.m", "controller.m"], "", 1e-6)])
     assert prepare_system(sc, slave_classes(), True)[1].notes == []
 
 
@@ -119,12 +119,12 @@ def test_agree_entries_are_validated(agree, msg):
 def test_a_mass_mismatch_prints_one_note_and_does_not_change_the_exit_code(tmp_path, capsys):
     path = tmp_path / "mismatch.toml"
     path.write_text(f"extends = {str(SCENARIOS / 'armed-yaw-200.toml')!r}\n"
-                    "[fmus.position]\nparameters = { m = 0.5502 }\n")
+                    "[fmus.controller]\nparameters = { m = 0.5502 }\n")
     code = cli.main(["run", str(path), "--in-process", "--out", str(tmp_path / "o"), "--no-plots"])
     out = capsys.readouterr().out
     assert code == 0                           # 0.2 g of model error: every criterion passes
     notes = [x for x in out.splitlines() if "note:" in x]
-    assert notes == ["  note: plant.m = 0.55 and position.m = 0.5502 differ (agree[0]): the position "
+    assert notes == ["  note: plant.m = 0.55 and controller.m = 0.5502 differ (agree[0]): the "
                      "controller assumes another mass than the plant has"]
     import json
     doc = json.loads((tmp_path / "o" / "metrics.json").read_text())
