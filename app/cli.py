@@ -8,8 +8,8 @@ and the command line are one code path.
                          [--in-process] [--variant NAME ...] [--no-plots]
     quadfmu sweep SCENARIO [--grid NAME=VALUES ...] [--sample NAME=DIST ...] [--samples N]
                            [--workers N] [--dask ADDRESS|local] [--out DIR] [--resume] ...
-    quadfmu list | build --out DIR | bench [--sweep] | report | sim-to-real | calibrate | check
-            | masters | export-ssp | host-env
+    quadfmu list | build --out DIR | bench [--sweep] | report | sim-to-real | calibrate
+            | every-master | check | masters | export-ssp | host-env
 
 Exit codes: 0 when the run completed and every criterion and comparison passed; 1 when
 one failed or the run failed or diverged; 2 on bad input, reported as one line on stderr.
@@ -27,7 +27,7 @@ from quadfmu.interop.compliance import command as compliance
 from quadfmu.orchestrator import command as engine
 from quadfmu.orchestrator.command import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, Command, model_resolver
 from quadfmu.orchestrator.sweep import command as sweep
-from quadfmu.report import calibrate, comparisons, sim_to_real
+from quadfmu.report import calibrate, comparisons, every_master, sim_to_real
 
 
 # The application's context, shared with the Python API (quadfmu.api): where the scenarios
@@ -95,6 +95,10 @@ def _sweep(args: argparse.Namespace) -> int:
     return sweep.run(args, None, execute=execute, one_line=(api.InputError,))
 
 
+#: the FMUs whose compliance runs replay a scenario's inputs by default: QuadController predicts
+#: the plant's response to its own commands, which inputs that ignore them contradict
+CLOSED_LOOP = {"QuadController": "lemniscate"}
+
 COMMANDS: dict[str, Command] = {
     "run": Command("run a scenario and write its results", engine.configure_run, _run),
     "sweep": Command("run a scenario over a design of parameter values (grid and random axes)",
@@ -113,10 +117,14 @@ COMMANDS: dict[str, Command] = {
     "calibrate": Command("fit a scenario's unmeasured parameter to the published results it is "
                          "calibrated on (default: the AR.Drone drag on Table 2 x/y)", calibrate.configure,
                          lambda a: calibrate.generate(a, _resolver(a), scenarios_dir())),
+    "every-master": Command("fly the paper's scenarios under Gauss-Seidel and Jacobi, against the paper's "
+                            "loop, on every engine, and with late measurements (docs/every-master.md)",
+                            every_master.configure,
+                            lambda a: every_master.generate(a, built_fmus, slave_classes, scenarios_dir())),
     "check": Command("FMI 2.0 compliance checks of FMUs", compliance.configure,
-                     lambda a: compliance.command(a, built_fmus, scenarios_dir())),
-    "masters": Command("compare a scenario on libcosim, Ecos and the FMU Container with our runs",
-                       lambda p: masters.configure(p, "lemniscate-jacobi"),   # the engines' algorithm
+                     lambda a: compliance.command(a, built_fmus, scenarios_dir(), CLOSED_LOOP)),
+    "masters": Command("compare a scenario on libcosim, Ecos, the FMU Container and OMSimulator with our runs",
+                       lambda p: masters.configure(p, "lemniscate"),
                        lambda a: masters.command(a, built_fmus, scenarios_dir())),
     "export-ssp": Command("write a scenario's system as an SSP 1.0 archive", ssp.configure,
                           lambda a: ssp.command(a, lambda: built_fmus(standalone=a.standalone),

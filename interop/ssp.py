@@ -12,9 +12,11 @@ fmpy's SSP runner all read (docs/interop.md has the table of who reads what):
   refuses other names); a component is named by its scenario key, which must be an
   identifier;
 * one ``ssd:Component`` per FMU instance (``source = resources/<file>.fmu``), listed in
-  the stepping order the scenario implies (Gauss-Seidel: its order; Jacobi: units
-  without direct feedthrough first, then the others in feedthrough order, an order that
-  also initializes them consistently), with an ``ssd:Connector`` for each of its inputs,
+  the stepping order the scenario implies (Gauss-Seidel: its order; Jacobi, and a loop
+  exchanged at communication points: units without direct feedthrough first, those whose
+  initial outputs follow their inputs (a controller that computes ahead) after the others,
+  then the units with feedthrough in feedthrough order, an order that also initializes them
+  consistently), with an ``ssd:Connector`` for each of its inputs,
   outputs and parameters typed by the model description (``ssc:Real``, ``ssc:Integer``,
   ``ssc:Boolean``; ``ssc:String`` only with ``string_bindings``);
 * every scenario parameter in two forms: as the start value of a configured copy of the
@@ -209,12 +211,16 @@ def system_connectors(system) -> tuple[list[tuple[str, str, Any]], list[tuple[st
 
 def component_order(system, plan) -> list[str]:
     """The components in the stepping order the scenario implies (see the module docstring)."""
-    if plan.algorithm == "gauss-seidel":
+    if plan.algorithm == "gauss-seidel" and plan.held is None:
         return list(plan.order)
     infos = system.infos
     feedthrough = {n for n in system.fmus if any(infos[n].has_feedthrough(o) for o in infos[n].outputs)}
-    return [n for n in system.fmus if n not in feedthrough] + \
-        [n for n in plan.init_order if n in feedthrough]
+    # units whose initial outputs follow their inputs (a controller that computes ahead) after
+    # the sources and states they read, so that a runner that initializes in this order hands
+    # them those values
+    ahead = {n for n in system.fmus if n not in feedthrough and infos[n].initial_follows_inputs()}
+    return [n for n in system.fmus if n not in feedthrough and n not in ahead] + \
+        [n for n in system.fmus if n in ahead] + [n for n in plan.init_order if n in feedthrough]
 
 
 def build_ssd(system, refs: dict[str, tuple[Any, Any]], files: dict[str, str],

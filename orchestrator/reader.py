@@ -266,23 +266,25 @@ def _absolute_paths(data: dict[str, Any], folder: Path) -> None:
                     v["system"] = str((folder / Path(system).expanduser()).resolve())
 
 
-def _merge(base: dict[str, Any], child: dict[str, Any], file: str, top: bool = True) -> dict[str, Any]:
+def _merge(base: dict[str, Any], child: dict[str, Any], file: str, top: bool = True,
+           where: str = "") -> dict[str, Any]:
     """``child`` over ``base``: tables merge key by key (a child's ``{ remove = true }``
     deletes the base's key, a child's table with ``replace = true`` takes its place whole);
     the arrays of KEYED_ARRAYS merge entry by entry (see :func:`_merge_keyed`); any other
     value of the child replaces the base's."""
     out = dict(base)
     for k, v in child.items():
+        key = f"{where}{k}"
         if isinstance(v, dict) and v == {"remove": True}:     # drop the base's entry
             if k not in out:
-                raise ScenarioError(file, k, "remove: the scenario it extends has no such key")
+                raise ScenarioError(file, key, "remove: the scenario it extends has no such key")
             del out[k]
         elif isinstance(v, dict) and v.get("replace") is True:    # the base's entry replaced whole
             if k not in out:
-                raise ScenarioError(file, f"{k}.replace", "the scenario it extends has no such key")
+                raise ScenarioError(file, f"{key}.replace", "the scenario it extends has no such key")
             out[k] = {kk: vv for kk, vv in v.items() if kk != "replace"}
         elif k in out and isinstance(out[k], dict) and isinstance(v, dict):
-            out[k] = _merge(out[k], v, file, top=False)
+            out[k] = _merge(out[k], v, file, top=False, where=f"{key}.")
         elif top and k in KEYED_ARRAYS and isinstance(v, list) and isinstance(out.get(k), list):
             out[k] = _merge_keyed(out[k], v, k, KEYED_ARRAYS[k], file)
         else:
@@ -889,6 +891,14 @@ def _parse_system(vt: _Table, base_dir: Path, file: str) -> SystemSpec | None:
         raise vt.err("system", f"{name!r}: file not found ({path})")
     shown = name if not Path(name).is_absolute() else (
         str(path.relative_to(base_dir)) if path.is_relative_to(base_dir) else str(path))
+    return read_system(path, shown)
+
+
+def read_system(path: str | Path, display_name: str | None = None) -> SystemSpec:
+    """The FMUs, connections and [[agree]] entries of a scenario file (one that may extend
+    another, or a file of those three sections alone): what a variant's ``system`` names."""
+    path = Path(path)
+    shown = display_name or str(path)
     data = read_scenario_data(path, shown)
     top = _Table(shown, "", {k: data[k] for k in ("fmus", "connections", "agree") if k in data})
     fmus = _parse_fmus(top.table("fmus"), path.parent)

@@ -36,6 +36,8 @@ class ModelInfo:
     # output name -> names of the variables it depends on; None = all inputs (FMI 2.0
     # rule for a missing dependencies attribute)
     dependencies: dict[str, tuple[str, ...] | None]
+    # the same for the initial values (ModelStructure/InitialUnknowns) of the outputs listed there
+    initial_dependencies: dict[str, tuple[str, ...] | None] = field(default_factory=dict)
 
     @classmethod
     def from_fmpy(cls, md: Any) -> "ModelInfo":
@@ -57,9 +59,14 @@ class ModelInfo:
         for v in variables.values():
             if v.causality == "output" and v.name not in deps:
                 deps[v.name] = None
+        initial: dict[str, tuple[str, ...] | None] = {}
+        for u in getattr(md, "initialUnknowns", None) or ():
+            if u.variable.causality == "output":
+                initial[u.variable.name] = None if u.dependencies is None else \
+                    tuple(d.name for d in u.dependencies)
         ident = md.coSimulation.modelIdentifier if md.coSimulation is not None else md.modelName
         return cls(model_name=md.modelName, guid=md.guid, model_identifier=ident,
-                   variables=variables, dependencies=deps)
+                   variables=variables, dependencies=deps, initial_dependencies=initial)
 
     def names(self, causality: str, type_: str | None = None) -> list[str]:
         return [v.name for v in self.variables.values()
@@ -72,6 +79,15 @@ class ModelInfo:
     @property
     def outputs(self) -> list[str]:
         return self.names("output")
+
+    def initial_follows_inputs(self) -> bool:
+        """True when the initial value of an output depends on an input (InitialUnknowns): a
+        controller's, whether or not its outputs have direct feedthrough in the steps."""
+        for deps in self.initial_dependencies.values():
+            names = self.inputs if deps is None else deps
+            if any(self.variables[d].causality == "input" for d in names if d in self.variables):
+                return True
+        return False
 
     def has_feedthrough(self, output: str) -> bool:
         """True when the output depends directly on at least one input."""

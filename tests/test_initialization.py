@@ -32,6 +32,9 @@ SCENARIOS = ROOT / "scenarios"
 FEEDTHROUGH = {"QuadPositionController", "QuadAttitudeController", "QuadPositionNested",
                "QuadPositionComponentwise", "QuadPositionComponentwiseRobust", "QuadRotors",
                "QuadSensors"}
+#: controllers without direct feedthrough: their initial outputs follow their inputs, their
+#: outputs in the steps depend on no input
+AHEAD = {"QuadController"}
 
 
 def _instance(path: Path, tmp_path: Path, name: str) -> tuple[FMU2Slave, dict]:
@@ -54,10 +57,14 @@ def test_model_description_declares_how_initial_values_are_computed(quad_fmus, m
     params = {v.name for v in md.modelVariables if v.causality == "parameter"}
     for u in unknowns:
         deps = {d.name for d in u.dependencies}
-        if model in FEEDTHROUGH:        # a controller's outputs follow its inputs and parameters
+        if model in FEEDTHROUGH | AHEAD:    # a controller's outputs follow its inputs and parameters
             assert deps == inputs | params
         else:                           # a plant's or a source's initial outputs: its parameters
             assert deps == params
+    # ModelStructure/Outputs: a missing dependencies attribute means every input
+    feedthrough = [o.variable.name for o in md.outputs
+                   if o.dependencies is None or any(d.name in inputs for d in o.dependencies)]
+    assert bool(feedthrough) == (model in FEEDTHROUGH), feedthrough
 
 
 def test_position_outputs_follow_the_inputs_set_in_initialization_mode(quad_fmus, tmp_path):
@@ -111,21 +118,29 @@ def test_attitude_outputs_follow_the_inputs_set_in_initialization_mode(quad_fmus
     fmu.freeInstance()
 
 
-@pytest.mark.parametrize("scenario,variant", [("step-2-2-2", "ours"), ("bias-xz", "ours")])
-def test_every_row_is_one_instant(quad_classes, scenario, variant):
-    """Row k holds the plant at t_k and the command computed from it at t_k: the controller's
-    position error is the plant's position minus the reference of the same row, and the
-    plant's next row is the plant stepped from this row with this row's command."""
+@pytest.mark.parametrize("scenario,variant,exact", [("step-2-2-2", "ours", True), ("bias-xz", "ours", False),
+                                                    ("step-2-2-2", "nested", True)])
+def test_every_row_is_one_instant(quad_classes, scenario, variant, exact):
+    """Row k holds the plant at t_k and the command applied from t_k: the plant's next row is
+    the plant stepped from this row with this row's command. Where the controller's view of
+    t_k is exact (a state measured at t_k, or QuadController's prediction of it with no
+    unknown bias and a constant reference), its position error is the plant's position minus
+    the reference of the same row, bit for bit."""
     run = run_scenario(SCENARIOS / f"{scenario}.toml", resolver=quad_classes, in_process=True,
                        variants=[variant], plots=False).variants[variant]
     assert run.status == "completed", run.message
     s = run.signal
+    tau = "controller" if "controller.tau_x" in run.names else "attitude"
     for ax in "xyz":
-        assert np.array_equal(s(f"position.e_p_{ax}"), s(f"plant.p_{ax}") - s(f"reference.p_d_{ax}"))
+        e = s(f"controller.e_p_{ax}")
+        if exact:
+            assert np.array_equal(e, s(f"plant.p_{ax}") - s(f"reference.p_d_{ax}"))
+        else:   # under an unknown constant bias the prediction errs by about b h^2/2
+            assert np.max(np.abs(e - (s(f"plant.p_{ax}") - s(f"reference.p_d_{ax}")))) < 1e-4
     # physics: the plant's row k + 1 follows from row k and the command recorded in row k;
     # at k = 0 this says the first row holds what was applied at t0 (the controllers are
     # active from t0 here)
-    assert s("position.T")[0] > 0.0
+    assert s("controller.T")[0] > 0.0
     names = [f"plant.{n}" for n in ("p_x", "p_y", "p_z", "v_x", "v_y", "v_z", "q_1", "q_2", "q_3",
                                     "q_4", "w_x", "w_y", "w_z", "on_ground")]
     params = load_scenario(SCENARIOS / f"{scenario}.toml").fmus["plant"].parameters
@@ -134,18 +149,39 @@ def test_every_row_is_one_instant(quad_classes, scenario, variant):
     h = run.step_size
     for k in (0, 1, 2, 50, 400, len(run.time) - 2):
         plant.set_state([float(s(n)[k]) for n in names])
-        plant.step(h, float(s("position.T")[k]), tuple(float(s(f"attitude.tau_{a}")[k]) for a in "xyz"), bias)
+        plant.step(h, float(s("controller.T")[k]), tuple(float(s(f"{tau}.tau_{a}")[k]) for a in "xyz"), bias)
         assert plant.state()[:13] == [float(s(n)[k + 1]) for n in names[:13]], k
 
 
-@pytest.mark.parametrize("scenario", ["lemniscate", "lemniscate-jacobi"])
+@pytest.mark.parametrize("scenario", ["lemniscate-split", "lemniscate-jacobi"])
 def test_rows_are_one_instant_in_both_algorithms(quad_classes, scenario):
+    """The two controller FMUs with direct feedthrough, Gauss-Seidel and Jacobi: the position
+    controller's error is the plant's position minus the reference of the same row."""
     run = run_scenario(SCENARIOS / f"{scenario}.toml", resolver=quad_classes, in_process=True, plots=False)
     assert run.status == "completed", run.message
     for ax in "xyz":
-        e = run.signal(f"position.e_p_{ax}")
+        e = run.signal(f"controller.e_p_{ax}")
         assert np.array_equal(e, run.signal(f"plant.p_{ax}") - run.signal(f"reference.p_d_{ax}"))
     # the last row (t = stop_time) is complete: the controllers took one more step from it
+    assert np.isfinite(run.values[-1]).all()
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_a_controller_that_computes_ahead_records_the_command_of_its_row(quad_classes, algorithm):
+    """QuadController's outputs at t_k are the command for t_k, computed in the step that ends
+    there: the plant's row k + 1 is its row k stepped with row k's command, take-off and ground
+    contact included; the last row is complete with no extra step."""
+    run = run_scenario(SCENARIOS / "lemniscate.toml", resolver=quad_classes, in_process=True, plots=False,
+                       algorithm=algorithm)
+    assert run.status == "completed", run.message
+    s = run.signal
+    names = [f"plant.{n}" for n in ("p_x", "p_y", "p_z", "v_x", "v_y", "v_z", "q_1", "q_2", "q_3",
+                                    "q_4", "w_x", "w_y", "w_z", "on_ground")]
+    plant = QuadrotorPlant(ground=True)
+    for k in (0, 449, 450, 451, 599, 600, 1200, 1210, len(run.time) - 2):
+        plant.set_state([float(s(n)[k]) for n in names])
+        plant.step(run.step_size, float(s("controller.T")[k]), tuple(float(s(f"controller.tau_{a}")[k]) for a in "xyz"))
+        assert plant.state()[:14] == [float(s(n)[k + 1]) for n in names], k
     assert np.isfinite(run.values[-1]).all()
 
 
@@ -156,4 +192,4 @@ def test_armed_start_at_yaw_200_deg_takes_the_short_way(quad_fmus):
     assert run.status == "completed", run.message
     assert run.passed, [(c.name, c.value) for c in run.criteria if not c.passed]
     assert np.max(np.abs(run.signal("plant.w_z"))) < 1.0
-    assert np.all(run.signal("attitude.sigma") == 1.0)
+    assert np.all(run.signal("controller.sigma") == 1.0)

@@ -1,4 +1,4 @@
-"""End to end: the paper's lemniscate through the four FMUs, and the FMU interface contract."""
+"""End to end: the paper's lemniscate through its FMUs, and the FMU interface contract."""
 import json
 import subprocess
 import textwrap
@@ -57,10 +57,10 @@ def test_thrust_and_usat_bounds_hold_at_every_step(inproc_run):
     the filtered jump onto the curve at 12 s) does the command saturate at T_max."""
     run = inproc_run
     assert run.status == "completed", run.message
-    T = run.signal("position.T")
-    demand = run.signal("position.T_demand")
-    u = run.signal("position.u_sat_norm")
-    k = run.signal("position.k_min")
+    T = run.signal("controller.T")
+    demand = run.signal("controller.T_demand")
+    u = run.signal("controller.u_sat_norm")
+    k = run.signal("controller.k_min")
     t = run.time
     assert np.all(u <= k * (1 + 1e-12))
     feasible = k > 0.0
@@ -125,11 +125,16 @@ def _extending(tmp_path, text: str):
 
 
 @pytest.mark.parametrize("fmu, parameters, name", [
-    ("position", "m = -0.55", "'m'"),
-    ("attitude", "J_xx = -2.2e-3", "'J' (J_xx, J_yy, J_zz, J_xy, J_xz, J_yz)"),
-    ("position", "q1 = -93.0", "'q1'"),
-    ("position", "eps1 = 1.5", "'eps1'"),
-    ("position", "T_max = 5.0", "'T_max'"),
+    ("controller", "m = -0.55", "'m'"),
+    ("controller", "J_xx = -2.2e-3", "'J' (J_xx, J_yy, J_zz, J_xy, J_xz, J_yz)"),
+    ("controller", "q1 = -93.0", "'q1'"),
+    ("controller", "eps1 = 1.5", "'eps1'"),
+    ("controller", "T_max = 5.0", "'T_max'"),
+    ("controller", "horizon = 9", "'horizon'"),
+    ("controller", "horizon = -1", "'horizon'"),
+    ("controller", "preview = 9", "'preview'"),
+    ("controller", "predict_bias = 'measured'", "'predict_bias'"),
+    ("sequencer", "lead = -1", "'lead'"),
 ])
 def test_physically_invalid_parameters_are_refused_by_name(tmp_path, fmu, parameters, name):
     scenario = _extending(tmp_path, f"[fmus.{fmu}]\nparameters = {{ {parameters} }}\n")

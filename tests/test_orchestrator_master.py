@@ -107,6 +107,47 @@ def test_algebraic_loop_of_two_feedthrough_gains_is_refused(fx_fmus):
     assert r.status == "completed"
 
 
+@pytest.mark.parametrize("n", [2, 3])
+@pytest.mark.parametrize("in_process", [False, True], ids=["fmi", "in-process"])
+def test_a_loop_without_feedthrough_is_exchanged_at_the_communication_points(fx_fmus, fx_classes, n,
+                                                                              in_process):
+    """A ring of integrators, each output without direct feedthrough: no stepping order lets
+    every unit sample its source before the source steps, so under Gauss-Seidel every such
+    connection carries the value at t_k, as Jacobi's do: the two give the same record, which is
+    the forward-Euler recurrence x_i[k+1] = x_i[k] + h x_(i-1)[k]."""
+    fm = {f"i{j}": {"fmu": "OrchFxIntegrator", "parameters": {"x0": 0.5 + j}} for j in range(n)}
+    conns = [(f"i{j}.x", f"i{(j + 1) % n}.u") for j in range(n)]
+    resolver = fx_classes if in_process else fx_fmus
+    gs = run_scenario(scenario(fm, conns), resolver=resolver, in_process=in_process)
+    ja = run_scenario(scenario(fm, conns, algorithm="jacobi"), resolver=resolver, in_process=in_process)
+    assert gs.status == ja.status == "completed", (gs.message, ja.message)
+    assert np.array_equal(gs.values, ja.values)
+    x = [[0.5 + j] for j in range(n)]
+    for _ in range(100):
+        last = [xi[-1] for xi in x]
+        for j in range(n):
+            x[j].append(last[j] + H * last[(j - 1) % n])
+    for j in range(n):
+        assert np.array_equal(gs.signal(f"i{j}.x"), np.array(x[j]))
+
+
+def test_a_loop_through_a_gain_keeps_the_gains_fresh_output(fx_fmus):
+    """A loop of integrators through a feedthrough gain: the gain steps before the unit it
+    feeds, which reads its fresh output; the integrators' connections carry the values at t_k."""
+    fm = {"a": {"fmu": "OrchFxIntegrator", "parameters": {"x0": 1.0}},
+          "b": {"fmu": "OrchFxIntegrator", "parameters": {"x0": 0.0}},
+          "g": {"fmu": "OrchFxGain", "parameters": {"k": -2.0}}}
+    conns = [("a.x", "b.u"), ("b.x", "g.u"), ("g.y", "a.u")]
+    r = run_scenario(scenario(fm, conns), resolver=fx_fmus)
+    assert r.status == "completed", r.message
+    a, b = [1.0], [0.0]
+    for _ in range(100):
+        a_k, b_k = a[-1], b[-1]
+        a.append(a_k + H * (-2.0 * b_k))
+        b.append(b_k + H * a_k)
+    assert np.array_equal(r.signal("a.x"), np.array(a)) and np.array_equal(r.signal("b.x"), np.array(b))
+
+
 def test_feedthrough_self_loop_is_refused(fx_fmus):
     sc = scenario({"a": "OrchFxGain"}, [("a.y", "a.u")])
     with pytest.raises(ScenarioError, match=r"algebraic loop a -> a"):

@@ -146,7 +146,7 @@ def test_a_chain_of_bases_merges_in_order(base):
 
 
 @pytest.mark.parametrize("text, expected", [
-    ('[metrics]\nm9 = { remove = true }\n', "child.toml: m9: remove: the scenario it extends has no such key"),
+    ('[metrics]\nm9 = { remove = true }\n', "child.toml: metrics.m9: remove: the scenario it extends has no such key"),
     ('[[criteria]]\nname = "nope"\nremove = true\n',
      "child.toml: criteria[0]: remove: the scenario it extends has no criteria entry with name 'nope'"),
     ('[[plots]]\nreplace = "q.png"\nfile = "r.png"\n',
@@ -176,3 +176,79 @@ def test_every_shipped_scenario_reads_whole(path):
     """Each shipped scenario, with its bases merged in, is a complete scenario on its own."""
     sc = load_scenario(path)
     assert sc.name == path.stem and sc.fmus and sc.connections and sc.criteria
+
+
+# ------------------------------------------------------------------- tables replaced whole
+def test_a_table_with_replace_takes_the_bases_place_whole(tmp_path):
+    write(tmp_path, "base.toml", BASE)
+    child = write(tmp_path, "child.toml", 'extends = "base.toml"\n[fmus.a]\nreplace = true\nfmu = "C"\n'
+                                          'parameters = { z = 3.0 }\n')
+    sc = load_scenario(child)
+    assert sc.fmus["a"].fmu == "C" and sc.fmus["a"].parameters == {"z": 3.0}
+    bad = write(tmp_path, "bad.toml", 'extends = "base.toml"\n[fmus.q]\nreplace = true\nfmu = "C"\n')
+    with pytest.raises(ScenarioError, match=r"bad.toml: fmus.q.replace: the scenario it extends has no such key"):
+        load_scenario(bad)
+
+
+# ------------------------------------------------------------------- a variant's own system
+SYSTEM = """
+[fmus.a]
+fmu = "A2"
+parameters = { x = 9.0, w = 4.0 }
+
+[fmus.c]
+fmu = "C"
+
+[[connections]]
+from = "a.y"
+to = "c.u"
+
+[[agree]]
+variables = ["a.x", "c.x"]
+"""
+
+
+def test_a_variant_flies_the_fmus_connections_and_agreements_of_its_system_file(tmp_path):
+    """The FMUs of the variant's system are its own; where the scenario has an FMU of the same
+    key, its parameters apply too, over the system's (all of them for the same model; for
+    another model they are optional: left out where that model lacks them)."""
+    (tmp_path / "base").mkdir()
+    write(tmp_path / "base", "other.toml", SYSTEM)
+    sc_file = write(tmp_path, "s.toml", BASE + '\n[variants.v]\nsystem = "base/other.toml"\n'
+                                               'fmus.c.parameters = { k = 2.0 }\n\n[variants.u]\n')
+    sc = load_scenario(sc_file)
+    fm = sc.fmus_for_variant("v")
+    assert list(fm) == ["a", "c"]
+    assert fm["a"].fmu == "A2" and fm["a"].parameters == {"x": 1.0, "w": 4.0, "y": 2.0}
+    assert fm["a"].optional == {"y"}                      # the scenario's, for another model
+    assert fm["c"].parameters == {"k": 2.0}
+    assert [(c.from_fmu, c.from_var, c.to_fmu, c.to_var) for c in sc.connections_for_variant("v")] == \
+        [("a", "y", "c", "u")]
+    assert [a.variables for a in sc.agree_for_variant("v")] == [["a.x", "c.x"]]
+    assert sc.fmus_for_variant("u") == sc.fmus and sc.connections_for_variant("u") == sc.connections
+
+
+@pytest.mark.parametrize("variant, msg", [
+    ('system = "nope.toml"', r"variants.v.system: 'nope.toml': file not found"),
+    ('system = "base/other.toml"\nfmus.b.fmu = "X"', r"variants.v.fmus.b: unknown FMU 'b' .*its system base/other.toml"),
+    ('system = 3', r"variants.v.system: expected a string"),
+])
+def test_a_variants_system_is_checked(tmp_path, variant, msg):
+    (tmp_path / "base").mkdir()
+    write(tmp_path / "base", "other.toml", SYSTEM)
+    sc_file = write(tmp_path, "s.toml", BASE + f"\n[variants.v]\n{variant}\n")
+    with pytest.raises(ScenarioError, match=msg):
+        load_scenario(sc_file)
+
+
+def test_the_shipped_baselines_fly_the_split_system_with_the_scenarios_settings():
+    """step-2-2-2's baselines: the position law under the key the metrics read, our attitude
+    controller after it, the scenario's reference and plant, and the law settings that the
+    baseline has (use_integral = false, as for ours)."""
+    sc = load_scenario(SCENARIOS / "step-2-2-2.toml")
+    ours, nested = sc.fmus_for_variant("ours"), sc.fmus_for_variant("nested")
+    assert ours["controller"].fmu == "QuadController" and "attitude" not in ours
+    assert nested["controller"].fmu == "QuadPositionNested" and nested["attitude"].fmu == "QuadAttitudeController"
+    assert nested["reference"].parameters["p1_x"] == -2.0
+    assert nested["controller"].parameters["use_integral"] is False
+    assert "J_xx" in nested["controller"].optional

@@ -82,6 +82,41 @@ def test_the_output_at_each_point_is_the_last_switch_the_master_would_have_appli
         assert [g[col] for g in got] == want
 
 
+@pytest.mark.parametrize("seed", range(40))
+def test_with_a_lead_the_output_at_each_point_is_the_value_lead_steps_later(seed):
+    """lead = n: from the first step on, the output at t_k is what the sequence without lead
+    gives at t_(k+n) (the point where a controller that computes ahead applies its command);
+    at t0 it is the value at t0."""
+    rng = random.Random(1000 + seed)
+    h = rng.choice([0.01, 0.005, 0.1])
+    t0 = rng.choice([0.0, 0.25])
+    n = rng.randint(5, 200)
+    lead = rng.randint(1, 8)
+    m0, mt, mv = random_channel(rng, t0, h, n + lead, MODES)
+    e0, et, ev = random_channel(rng, t0, h, n + lead, (False, True))
+    kw = dict(mode0=m0, mode_count=len(mt), mode_t=slots(mt, 0.0), mode_values=slots(mv, 2), enable0=e0,
+              enable_count=len(et), enable_t=slots(et, 0.0), enable_values=slots(ev, True))
+    plain, ahead = FlightSequence(**kw), FlightSequence(**kw, lead=lead)
+    plain.reset(t0)
+    ahead.reset(t0)
+    assert (ahead.mode, ahead.enable) == (plain.mode, plain.enable)
+    want = []
+    for k in range(n + lead):
+        plain.step(t0 + k * h, h)
+        want.append((plain.mode, plain.enable))
+    for k in range(n):
+        ahead.step(t0 + k * h, h)
+        assert (ahead.mode, ahead.enable) == want[k + lead], k
+
+
+@pytest.mark.parametrize("lead", [-1, 9, 1.5, True])
+def test_a_lead_out_of_range_is_refused_naming_it(lead):
+    from quadfmu.plant.validation import ParameterError
+    with pytest.raises(ParameterError) as e:
+        FlightSequence(lead=lead)
+    assert e.value.name == "lead"
+
+
 def _flight(sequencer: bool, mode_switches, enable_switches, h=0.01, stop=1.0):
     """The position and attitude controllers alone (inputs at their start values), their
     discrete inputs driven by [[events]] or by the sequencer."""

@@ -55,8 +55,12 @@ def _resolve_fmus(args_fmus: Sequence[str], fmus) -> dict[str, Path]:
     return out
 
 
-def command(args: argparse.Namespace, fmus, scenarios=None) -> int:
-    """``check``: ``fmus()`` gives the model name -> .fmu path of the application."""
+def command(args: argparse.Namespace, fmus, scenarios=None, closed_loop=None) -> int:
+    """``check``: ``fmus()`` gives the model name -> .fmu path of the application.
+    ``closed_loop`` maps a model name to the scenario whose inputs its runs replay when no
+    ``--scenario`` is given: a unit whose outputs predict a plant's response to them (a
+    controller that computes ahead) is only defined with a plant in the loop, not for inputs
+    that ignore its outputs."""
 
     checks = [c.strip() for c in args.checks.split(",") if c.strip()]
     bad = [c for c in checks if c not in ALL_CHECKS]
@@ -65,8 +69,16 @@ def command(args: argparse.Namespace, fmus, scenarios=None) -> int:
     if args.steps < 2:
         raise UsageError("--steps must be at least 2")
     paths = _resolve_fmus(args.fmus, fmus)
-    stimuli = stimuli_for_scenario(paths, resolve_scenario_path(args.scenario, scenarios), args.variant,
-                                   args.steps, fmus) if args.scenario else {}
+    if args.scenario:
+        stimuli = stimuli_for_scenario(paths, resolve_scenario_path(args.scenario, scenarios), args.variant,
+                                       args.steps, fmus)
+    else:
+        stimuli = {}
+        for model, scenario in (closed_loop or {}).items():
+            mine = {label: p for label, p in paths.items() if label == model}
+            if mine:
+                stimuli.update(stimuli_for_scenario(mine, resolve_scenario_path(scenario, scenarios), None,
+                                                    args.steps, fmus))
     results = run_checks(paths, checks, stimuli, n_steps=args.steps, fuzz_examples=args.fuzz_examples,
                          jobs=args.jobs, timeout=args.timeout)
     print(format_results(results))

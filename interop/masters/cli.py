@@ -62,4 +62,4 @@ def command(args, fmus, scenarios=None) -> int:
     criteria, failed = report.criteria_lines(rep, args.markdown)
     for line in lines + criteria:
         print(line)
-    return 0 if worst <= 1e-9 and not failed and not rep["failed"] else 1
+    return 0 if worst <= 1e-9 and not failed and not rep["failed"] and not rep["engine_failed"] else 1

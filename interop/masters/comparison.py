@@ -10,7 +10,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .engines import ENGINE_ALGORITHMS, ENGINES, engine_available
+from .engines import ENGINE_ALGORITHMS, ENGINES, SSP_ONLY, engine_available
 from .system import EngineRun, system_from_scenario, system_from_ssp
 
 
@@ -140,7 +140,8 @@ def agreement_report(scenario, resolver, engines=None, ssp: bool = False,
     each step). ``step_size`` runs the scenario at another step (the stop time kept on
     its grid). An algorithm under which our own run fails or diverges is not compared.
     Returns {"references": {algorithm: RunResult}, "columns": [Column, ...], "skipped":
-    {engine: reason}, "failed": {algorithm: message}, "variant": variant}."""
+    {engine: reason}, "failed": {algorithm: message}, "engine_failed": {run label: message},
+    "variant": variant}."""
     import dataclasses
     import tempfile
 
@@ -156,11 +157,14 @@ def agreement_report(scenario, resolver, engines=None, ssp: bool = False,
     refs: dict[str, Any] = {}
     columns: list[Column] = []
     skipped: dict[str, str] = {}
+    engine_failed: dict[str, str] = {}        # engine run label -> why it failed
     wanted = list(engines or ENGINES)
     for engine in wanted:
         ok, why = engine_available(engine)
         if not ok:
             skipped[engine] = why
+        elif engine in SSP_ONLY and not ssp:
+            skipped[engine] = "runs SSP archives only (--ssp)"
     with tempfile.TemporaryDirectory(prefix="quadfmu_ssp_") as tmp:
         for algorithm in algorithms:
             runnable = [e for e in wanted if e not in skipped and algorithm in ENGINE_ALGORITHMS[e]]
@@ -180,12 +184,16 @@ def agreement_report(scenario, resolver, engines=None, ssp: bool = False,
                 export_ssp(sc, archive, resolver=resolver, variant=variant, algorithm=algorithm)
                 _, system, _ = prepare_system(sc, resolver, variant=variant, algorithm=algorithm)
             for engine in runnable:
-                sources = [("system", spec, None)]
+                sources = [] if engine in SSP_ONLY else [("system", spec, None)]
                 if ssp:
                     # the plain archive: no events from here, one step past the stop time
                     sources.append(("SSP", system_from_ssp(archive, ref.names, n_steps=ref.steps + 1,
                                                            events=False), archive))
-                columns += [_column(engine, algorithm, source, sp, a, ref, sc, system, variant)
-                            for source, sp, a in sources]
+                for source, sp, a in sources:
+                    try:
+                        columns.append(_column(engine, algorithm, source, sp, a, ref, sc, system, variant))
+                    except (RuntimeError, ValueError, OSError) as e:
+                        label = f"{engine} {algorithm}" + (" (SSP)" if source == "SSP" else "")
+                        engine_failed[label] = " ".join(str(e).split())
     return {"references": refs, "columns": columns, "skipped": skipped, "failed": failed,
-            "variant": variant, "scenario": sc}
+            "engine_failed": engine_failed, "variant": variant, "scenario": sc}

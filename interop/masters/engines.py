@@ -2,15 +2,19 @@
 has (:data:`ENGINE_ALGORITHMS`), and whether it loads here (:func:`engine_available`)."""
 from __future__ import annotations
 
-from . import container, ecos, libcosim
+from . import container, ecos, libcosim, omsimulator
 from .container import run_container
 from .ecos import run_ecos
 from .libcosim import run_libcosim
+from .omsimulator import run_omsimulator
 
-ENGINES = {"libcosim": run_libcosim, "ecos": run_ecos, "container": run_container}
+ENGINES = {"libcosim": run_libcosim, "ecos": run_ecos, "container": run_container,
+           "omsimulator": run_omsimulator}
 #: the co-simulation algorithms of each engine
 ENGINE_ALGORITHMS = {"libcosim": libcosim.ALGORITHMS, "ecos": ecos.ALGORITHMS,
-                     "container": container.ALGORITHMS}
+                     "container": container.ALGORITHMS, "omsimulator": omsimulator.ALGORITHMS}
+#: engines that run SSP archives only (quadfmu masters --ssp)
+SSP_ONLY = ("omsimulator",)
 
 
 #: how to install an engine that is missing (they come with quadfmu's test extras)
@@ -31,6 +35,8 @@ def engine_available(engine: str) -> tuple[bool, str]:
             import ecospy.EcosSimulation  # noqa: F401
         elif engine == "container":
             import fmu_manipulation_toolbox.assembly  # noqa: F401
+        elif engine == "omsimulator":
+            return omsimulator.available()
         else:
             return False, f"unknown engine {engine!r}"
     except (ImportError, OSError) as e:

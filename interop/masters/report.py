@@ -15,6 +15,7 @@ def header_lines(rep: dict, scenario_name: str) -> list[str]:
     lines = [f"# {engine}: not available ({why})" for engine, why in rep["skipped"].items()]
     lines += [f"# our {algorithm} run of {scenario_name}: {why}; no engine compared under {algorithm}"
               for algorithm, why in rep["failed"].items()]
+    lines += [f"# {label}: the run failed: {why}" for label, why in rep.get("engine_failed", {}).items()]
     if not rep["columns"]:
         return lines + ["# no engine could run this scenario"]
     ref = next(iter(rep["references"].values()))
