@@ -5,7 +5,7 @@
     sc = quadfmu.load_scenario("lemniscate", stop_time=20)
     sc.set("plant.m", 0.6)
     result = quadfmu.run(sc, in_process=True)
-    result.passed, result.status, result.metrics["rmse_m"], result.signals["position.e_p_x"]
+    result.passed, result.status, result.metrics["rmse_m"], result.signals["controller.e_p_x"]
 
 The command line (``quadfmu run``, ``sweep``, ``build``) calls these same functions, so a
 script and the command line give the same results, bit for bit. Bad input (a scenario that

@@ -27,7 +27,7 @@ sc = quadfmu.load_scenario("lemniscate")          # a file, or a shipped scenari
 sc.set("plant.m", 0.57)                           # the controller still assumes 0.55 kg
 result = quadfmu.run(sc, in_process=True)
 result.passed, result.status, result.metrics["rmse_m"]
-result.signals["position.e_p_x"]                  # numpy arrays by timeseries.csv's columns
+result.signals["controller.e_p_x"]                  # numpy arrays by timeseries.csv's columns
 rows = quadfmu.sweep("lemniscate", grid={"plant.m": [0.54, 0.55, 0.56]}, workers=1)
 ```
 

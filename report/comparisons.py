@@ -109,7 +109,7 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
 def _bias_facts(scenario) -> dict | None:
     """Bounds that decide whether an integral can cancel the plant's constant bias b."""
     plant = next((s for s in scenario.fmus.values() if s.fmu == "QuadPlant"), None)
-    pos = scenario.fmus.get("position")
+    pos = scenario.fmus.get("controller")
     if plant is None or pos is None:
         return None
     b = tuple(float(plant.parameters.get(f"b_{a}", 0.0)) for a in "xyz")
@@ -266,7 +266,7 @@ def _section(sc, doc, figs: list[Path], base: Path, result=None) -> tuple[list[s
         header = ["variant", "FMU"] + [HEADINGS.get(n, n) for n in names] + ["run"]
         rows = []
         for v, run in runs.items():
-            fmu = sc.fmus_for_variant(v)["position"].fmu if "position" in sc.fmus else "–"
+            fmu = sc.fmus_for_variant(v)["controller"].fmu if "controller" in sc.fmus else "–"
             rows.append([v, fmu] + [_metric(run, n) for n in names]
                         + [f"{run['status']}, {_num(run['sim_s'])} s simulated in {_num(run['total_s'], 3)} s"])
         lines += _table(header, rows) + [""]
@@ -346,7 +346,7 @@ def _bias_rationale(sc, result, facts) -> list[str]:
     for name, run in result.variants.items():
         if not len(run.time) or run.status != "completed":
             continue
-        fmu = sc.fmus_for_variant(name)["position"].fmu
+        fmu = sc.fmus_for_variant(name)["controller"].fmu
         e = _error_norm(run, spec)
         t = run.time
         below = np.flatnonzero(e >= 1e-3)
@@ -358,7 +358,7 @@ def _bias_rationale(sc, result, facts) -> list[str]:
         i_back = int(np.searchsorted(t, sc.stop_time - 20.0))
         label = sc.variants[name].label
         if fmu == "QuadPositionController":
-            eta = np.sqrt(sum(run.signal(f"position.eta_{a}") ** 2 for a in "xyz")) * facts["k_eta"]
+            eta = np.sqrt(sum(run.signal(f"controller.eta_{a}") ** 2 for a in "xyz")) * facts["k_eta"]
             wound = np.flatnonzero(eta > facts["eps2_kmin"])
             if not wound.size:
                 unwound = f"k_η ‖η‖ stays below ε2 k_min = {_num(facts['eps2_kmin'])} m/s²"
@@ -388,7 +388,7 @@ def _explain(sc, doc, item) -> list[str]:
     if facts is None or item["metric"] != "final_error_m":
         return []
     run = _runs(doc)[item["variant"]]
-    fmu = sc.fmus_for_variant(item["variant"])["position"].fmu
+    fmu = sc.fmus_for_variant(item["variant"])["controller"].fmu
     out = []
     if item["op"] in (">", ">=") and fmu == "QuadPositionComponentwiseRobust":
         out.append(f"Its per-axis integral is pinned at k_2 = {_num(facts['k2'])} m/s²; the proportional term "

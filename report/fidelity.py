@@ -1,6 +1,6 @@
 """``python -m quadfmu.report.fidelity``: the implemented law against the paper's analysis.
 
-    python -m quadfmu.report.fidelity [--scenario scenarios/lemniscate.toml] [--out FILE]
+    python -m quadfmu.report.fidelity [--scenario scenarios/lemniscate-split.toml] [--out FILE]
 
 Prints two Markdown tables (and writes them to FILE with ``--out``):
 
@@ -36,7 +36,7 @@ except ModuleNotFoundError as e:
     L, _MISSING = None, e.name
 
 ROOT = Path(__file__).resolve().parent.parent
-LEMNISCATE = ROOT / "scenarios" / "lemniscate.toml"
+LEMNISCATE = ROOT / "scenarios" / "lemniscate-split.toml"   # the paper's loop, no prediction
 
 
 def fly_scenario(path: Path, **position_parameters):
@@ -44,7 +44,7 @@ def fly_scenario(path: Path, **position_parameters):
     from quadfmu.fmus import build
     from quadfmu.orchestrator import load_scenario, run_scenario
     sc = load_scenario(path)
-    sc.fmus["position"].parameters.update(position_parameters)
+    sc.fmus["controller"].parameters.update(position_parameters)
     run = run_scenario(sc, resolver=build.slave_classes(), in_process=True, plots=False)
     if run.status != "completed":
         raise RuntimeError(f"{path}: {run.status}: {run.message}")
@@ -64,8 +64,8 @@ def recorded_samples(run, t0: float):
     t = run.time
     p, v, q, w = _vec(run, "plant.p"), _vec(run, "plant.v"), _quat(run, "plant.q"), _vec(run, "plant.w")
     p_d, v_d, a_d = _vec(run, "reference.p_d"), _vec(run, "reference.v_d"), _vec(run, "reference.a_d")
-    eta, K = _vec(run, "position.eta"), _vec(run, "position.K_delta")
-    k_min = run.signal("position.k_min")
+    eta, K = _vec(run, "controller.eta"), _vec(run, "controller.K_delta")
+    k_min = run.signal("controller.k_min")
     e_q, e_w, q_i = _quat(run, "attitude.e_q"), _vec(run, "attitude.e_w"), _vec(run, "attitude.q_i")
     sigma = run.signal("attitude.sigma")
     return [L.Sample(t=t[k], p=tuple(p[k]), v=tuple(v[k]), q=tuple(q[k]), w=tuple(w[k]), p_d=tuple(p_d[k]),
@@ -98,11 +98,11 @@ def w_dot_errors(sc, run, windows):
     J = np.array([[P.get("J_xx", 2.2e-3), P.get("J_xy", 0.0), P.get("J_xz", 0.0)],
                   [P.get("J_xy", 0.0), P.get("J_yy", 2.9e-3), P.get("J_yz", 0.0)],
                   [P.get("J_xz", 0.0), P.get("J_yz", 0.0), P.get("J_zz", 5.3e-3)]])
-    form = sc.fmus["position"].parameters.get("w_dot_estimate", "previous")
+    form = sc.fmus["controller"].parameters.get("w_dot_estimate", "previous")
     t = run.time
     tau, w = _vec(run, "attitude.tau"), _vec(run, "plant.w")
-    wdd, wd, e_w = _vec(run, "position.w_d_dot"), _vec(run, "position.w_d"), _vec(run, "attitude.e_w")
-    q, q_d = _quat(run, "plant.q"), _quat(run, "position.q_d")
+    wdd, wd, e_w = _vec(run, "controller.w_d_dot"), _vec(run, "controller.w_d"), _vec(run, "attitude.e_w")
+    q, q_d = _quat(run, "plant.q"), _quat(run, "controller.q_d")
     true = np.linalg.solve(J, (tau - np.cross(w, w @ J.T)).T).T
     if form == "previous":
         est = np.vstack([np.zeros(3), wdd[:-1]])

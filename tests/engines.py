@@ -16,11 +16,18 @@ INSTALL = {"libcosim": "pip install '.[test]'",
            "container": "pip install ."}
 
 
+#: engines no package registry has (OMSimulator is built from source): skipped when absent
+OPTIONAL = ("omsimulator",)
+
+
 def require(engine: str) -> None:
-    """Fail (or, with the opt-out set, skip) the calling test when ``engine`` does not load."""
+    """Fail (or, with the opt-out set, skip) the calling test when ``engine`` does not load;
+    skip it when an engine of OPTIONAL is not there."""
     ok, why = masters.engine_available(engine)
     if ok:
         return
+    if engine in OPTIONAL:
+        pytest.skip(f"{engine} is not available here ({why})")
     if os.environ.get(OPT_OUT, "") == "1":
         pytest.skip(f"{engine} is not available here ({why}); skipped because {OPT_OUT}=1")
     pytest.fail(f"{engine} is a pinned test dependency but does not load here: {why}. "

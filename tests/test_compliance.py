@@ -23,6 +23,7 @@ pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[1]
 LEMNISCATE = ROOT / "scenarios" / "lemniscate.toml"
+LEMNISCATE_SPLIT = ROOT / "scenarios" / "lemniscate-split.toml"   # the two controller FMUs
 ARDRONE = ROOT / "scenarios" / "ardrone-experiment.toml"
 #: the FMUs that only the AR.Drone experiment has
 ONLY_ARDRONE = ("QuadRotors", "QuadSensors", "QuadWind")
@@ -41,7 +42,8 @@ def built(quad_fmus):
 def results(built):
     fmus = dict(built)
     paths = {k: Path(v) for k, v in fmus.items()}
-    stimuli = check.stimuli_for_scenario(paths, LEMNISCATE, None, STEPS, lambda: fmus)
+    stimuli = check.stimuli_for_scenario(paths, LEMNISCATE_SPLIT, None, STEPS, lambda: fmus)
+    stimuli.update(check.stimuli_for_scenario(paths, LEMNISCATE, None, STEPS, lambda: fmus))
     only = {k: p for k, p in paths.items() if k in ONLY_ARDRONE}
     stimuli.update(check.stimuli_for_scenario(only, ARDRONE, None, STEPS, lambda: fmus))
     res = check.run_checks(fmus, check.CHECKS, stimuli, n_steps=STEPS)
@@ -65,7 +67,8 @@ def test_built_fmu_passes(results, built, name, which):
 def test_scenario_stimuli_reach_every_fmu(results):
     """Each built FMU is fed either its own instance's inputs or, for the baselines,
     the inputs of the instance with the same port set - never the generic stimulus: the
-    lemniscate's, and the AR.Drone experiment's for the FMUs that only it has."""
+    lemniscate's (lemniscate-split's for the two controller FMUs), and the AR.Drone
+    experiment's for the FMUs that only it has."""
     for (name, which), r in results.items():
         if which == "lifecycle":
             want = "scenario ardrone-experiment" if name in ONLY_ARDRONE else "scenario lemniscate"

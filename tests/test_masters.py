@@ -1,5 +1,6 @@
-"""The lemniscate system on three independent co-simulation engines, libcosim, Ecos and
-fmu-manipulation-toolbox's FMU Container, against our orchestrator, over the whole run.
+"""The lemniscate system on independent co-simulation engines, libcosim, Ecos,
+fmu-manipulation-toolbox's FMU Container (and OMSimulator where its program is), against our
+orchestrator, over the whole run.
 
 Agreement: for every recorded signal x, max_k |x_engine - x_ours| <= 1e-9 * max(1, max_k |x_ours|),
 and the first recorded point (after the initialization exchange) is identical.
@@ -23,9 +24,11 @@ from tests import engines
 pytestmark = [pytest.mark.interop, pytest.mark.slow]
 
 ROOT = Path(__file__).resolve().parents[1]
-# The lemniscate system under Jacobi coupling: at the paper's 100 Hz (where that coupling makes
-# the flight unstable, so the agreement is checked on a hard, fast-varying run) and at 200 Hz.
+# The lemniscate under Jacobi coupling: QuadController at the paper's 100 Hz, and the two
+# controller FMUs with direct feedthrough at 200 Hz.
 SCENARIOS = [ROOT / "scenarios" / "lemniscate.toml", ROOT / "scenarios" / "lemniscate-jacobi.toml"]
+#: the two controller FMUs, whose flight depends on the master's algorithm
+SPLIT = ROOT / "scenarios" / "lemniscate-split.toml"
 
 
 @pytest.fixture(scope="module", params=SCENARIOS, ids=lambda p: p.stem)
@@ -114,14 +117,21 @@ def test_engine_time_grid(engine, engine_runs, spec):
 
 
 @pytest.mark.parametrize("engine", list(masters.ENGINES))
-def test_engines_run_jacobi_not_gauss_seidel(engine, engine_runs, gauss_seidel):
-    """The comparison can tell the algorithms apart: the same system under
-    Gauss-Seidel differs from the engine by far more than the tolerance."""
+def test_engines_run_jacobi_and_the_controller_that_computes_ahead_flies_it_as_gauss_seidel(
+        engine, engine_runs, gauss_seidel, scenario_path):
+    """With the two controller FMUs the comparison tells the algorithms apart: the system
+    under Gauss-Seidel differs from the engine by far more than the tolerance. With
+    QuadController, whose outputs have no direct feedthrough, our Gauss-Seidel run is the
+    engine's Jacobi flight too."""
     need(engine)
     gs = gauss_seidel
     run = engine_runs[engine]
     table = masters.compare(gs.names, gs.exchanged, run.values, gs.time, skip=run.unrecorded)
-    assert max(a.max_abs / a.scale for a in table) > 1e3 * TOL
+    worst = max(a.max_abs / a.scale for a in table)
+    if scenario_path.stem == "lemniscate":
+        assert worst <= TOL
+    else:
+        assert worst > 1e3 * TOL
 
 
 @pytest.mark.parametrize("engine", list(masters.ENGINES))
@@ -145,12 +155,12 @@ def test_container_is_bit_identical_to_our_jacobi_run(engine_runs, jacobi):
 
 def test_container_sequential_mode_is_our_gauss_seidel(quad_fmus):
     """Sequential mode steps the FMUs one after another in the listed order: listed in our
-    Gauss-Seidel order it reproduces our Gauss-Seidel run of the lemniscate (the scenario's
-    own algorithm) bit for bit after the first row."""
+    Gauss-Seidel order it reproduces our Gauss-Seidel run of the lemniscate with the two
+    controller FMUs (the scenario's own algorithm) bit for bit after the first row."""
     need("container")
-    gs = run_scenario(SCENARIOS[0], resolver=quad_fmus, plots=False)
+    gs = run_scenario(SPLIT, resolver=quad_fmus, plots=False)
     assert gs.algorithm == "gauss-seidel" and gs.status == "completed"
-    spec = masters.system_from_scenario(SCENARIOS[0], quad_fmus, record=gs.names, algorithm="gauss-seidel")
+    spec = masters.system_from_scenario(SPLIT, quad_fmus, record=gs.names, algorithm="gauss-seidel")
     assert spec.order == gs.order
     run = masters.run_container(spec, algorithm="gauss-seidel")
     assert run.values.shape == gs.exchanged.shape
@@ -164,7 +174,7 @@ def test_container_sequential_mode_is_our_gauss_seidel(quad_fmus):
     assert differs <= late_source
     # listed the other way round (sources first), sequential mode is not our Gauss-Seidel
     n = 800                   # through the take-off at 4.5 s and the take-over at 6 s
-    wrong = dataclasses.replace(spec, order=["reference", "plant", "sequencer", "position", "attitude"], n_steps=n)
+    wrong = dataclasses.replace(spec, order=["reference", "plant", "sequencer", "controller", "attitude"], n_steps=n)
     other = masters.run_container(wrong, algorithm="gauss-seidel")
     table = masters.compare(gs.names, gs.exchanged[:n + 1], other.values, gs.time[:n + 1], skip=other.unrecorded)
     assert max(a.max_abs / a.scale for a in table) > 1e3 * TOL

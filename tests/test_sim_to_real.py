@@ -252,11 +252,11 @@ def test_the_effects_switch_exactly_their_parameters():
 @pytest.mark.slow
 def test_the_ideal_chain_is_the_papers_exact_model_flight(quad_classes):
     """Every effect off, the experiment's chain (sensors, rotors, wind, drag in the loop)
-    flies the lemniscate of Section 5 as lemniscate.toml does: the same RMSE to 1e-9 m (the
+    flies the lemniscate of Section 5 as lemniscate-split.toml does: the same RMSE to 1e-9 m (the
     rotors' mixer and its inverse differ from the identity by rounding only)."""
     ideal = run_scenario(sim_to_real._with(load_scenario(ARDRONE), ()), resolver=quad_classes,
                          in_process=True, plots=False)
-    paper = run_scenario(ROOT / "scenarios" / "lemniscate.toml", resolver=quad_classes, in_process=True,
+    paper = run_scenario(ROOT / "scenarios" / "lemniscate-split.toml", resolver=quad_classes, in_process=True,
                          plots=False)
     assert ideal.status.value == "completed"
     assert np.allclose(ideal.metrics["rmse_m"].components, paper.metrics["rmse_m"].components,

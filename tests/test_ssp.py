@@ -19,7 +19,7 @@ from tests import engines
 pytestmark = pytest.mark.interop
 
 ROOT = Path(__file__).resolve().parents[1]
-LEMNISCATE = ROOT / "scenarios" / "lemniscate-jacobi.toml"   # the engines' algorithm, at 200 Hz
+LEMNISCATE = ROOT / "scenarios" / "lemniscate.toml"   # QuadController: every engine flies it at 100 Hz
 TOL = 1e-9
 
 
@@ -120,13 +120,14 @@ def test_archive_holds_the_system(archive, system, quad_fmus, tmp_path):
     got = {(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in inner}
     want = {(l.src_fmu, l.src.name, l.dst_fmu, l.dst.name) for l in system.links}
     assert got == want and len(inner) == len(system.links)
-    # components in the stepping order the scenario implies (Jacobi here: the units without
-    # direct feedthrough (states, sources) first, then the attitude controller after the
-    # position controller whose outputs it takes)
+    # components in the order a runner that initializes them in that order needs: the units
+    # whose initial outputs follow no input (states, sources) first, then the controller that
+    # computes ahead, whose initial outputs follow its inputs, then units with feedthrough
     listed = [c.name for c in doc.system.elements]
     fed = [n for n in listed if any(system.infos[n].has_feedthrough(o) for o in system.infos[n].outputs)]
     assert listed[len(listed) - len(fed):] == fed
-    assert listed.index("position") < listed.index("attitude")
+    assert listed.index("controller") > max(listed.index("plant"), listed.index("reference"),
+                                            listed.index("sequencer"))
 
 
 def test_archive_declares_system_inputs_and_outputs(connected_archive, system):
@@ -200,7 +201,7 @@ def test_archive_meets_omsimulators_needs(archive):
     names = [root.get("name"), system_el.get("name")] + \
         [c.get("name") for c in system_el.findall("ssd:Elements/ssd:Component", ns)]
     assert all(ident.match(n) for n in names), names
-    assert root.get("name") == "lemniscate_jacobi"           # the scenario is lemniscate-jacobi
+    assert root.get("name") == "lemniscate"
     # OMSimulator matches elements by their literal prefixes (pugixml, not namespace-aware)
     assert 'xmlns:oms="https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"' in text
     notes = [a for a in system_el.findall("ssd:Annotations/ssc:Annotation", ns)
@@ -322,7 +323,10 @@ def test_engines_run_the_archive_with_our_results(engine, short_archive, jacobi)
     run = masters.ENGINES[engine](spec, ssp=archive)
     assert run.values.shape == jacobi.exchanged.shape
     kept = [j for j, s in enumerate(jacobi.names) if s not in run.unrecorded]
-    assert np.array_equal(run.values[0, kept], jacobi.exchanged[0, kept])
+    if engine == "omsimulator":       # its CSV holds 12 significant digits
+        assert np.allclose(run.values[0, kept], jacobi.exchanged[0, kept], rtol=1e-11, atol=1e-12)
+    else:
+        assert np.array_equal(run.values[0, kept], jacobi.exchanged[0, kept])
     assert set(run.unrecorded) <= {"sequencer.enable"}        # libcosim: no Boolean time series
     table = masters.compare(jacobi.names, jacobi.exchanged, run.values, jacobi.time, skip=run.unrecorded)
     worst = sorted(table, key=lambda a: -a.max_abs / a.scale)[:3]
@@ -361,7 +365,7 @@ def test_libcosim_flies_the_plain_archive_by_itself(quad_fmus, tmp_path):
     ex = CosimExecution.from_ssp_file(str(archive))
     obs = CosimObserver.create_time_series(buffer_size=n + 1)
     ex.add_observer(obs)
-    signals = [s for s in ours.names if s.split(".")[0] in ("plant", "reference", "position")]
+    signals = [s for s in ours.names if s.split(".")[0] in ("plant", "reference", "controller")]
     slots = {}
     for sig in signals:
         inst, var = sig.split(".", 1)
@@ -407,13 +411,17 @@ def test_fmpys_ssp_runner_flies_the_plain_archive(short_archive, short_scenario)
 
     sc = short_scenario
     r = simulate_ssp(str(short_archive), stop_time=sc.stop_time, step_size=sc.step_size)
-    # fmpy's runner labels the values it reads after doStep(t, h) with t
+    # fmpy's runner labels the values it reads after doStep(t, h) with t; it adds up its time,
+    # so at 0.01 s it may take one step past the stop time
     t = r["time"] + sc.step_size
+    keep = t <= sc.stop_time + sc.step_size / 2
+    t = t[keep]
     assert len(t) == sc.n_steps and t[-1] == pytest.approx(sc.stop_time)
-    p = np.stack([r[f"plant.p_{a}"] for a in "xyz"])
-    p_d = np.stack([r[f"reference.p_d_{a}"] for a in "xyz"])
+    p = np.stack([r[f"plant.p_{a}"][keep] for a in "xyz"])
+    p_d = np.stack([r[f"reference.p_d_{a}"][keep] for a in "xyz"])
+    mode = r["sequencer.mode"][keep]
     assert np.all(p[:, t < 4.5 - 1e-9] == 0.0)
-    assert np.all(r["sequencer.mode"][t < 4.5 - 1e-9] == 0) and r["sequencer.mode"][-1] == 2
+    assert np.all(mode[t < 4.5 - 1e-9 - sc.step_size] == 0) and mode[-1] == 2
     e = np.linalg.norm(p - p_d, axis=0)
     assert np.all(e[t >= 9.0 - 1e-9] < 0.1), float(e[t >= 9.0 - 1e-9].max())
 

@@ -4,7 +4,7 @@ Every Python installation of this machine is hidden from the host process (a mou
 namespace, see tests/hidden_python.py) and its ``PYTHON*`` variables point at a folder
 whose ``math``, ``encodings`` and ``quadfmu`` modules raise when imported: the checkers
 (FMUComplianceChecker, fmusim) run every standalone FMU with 0 errors and exit 0, and the C
-host flies the lemniscate with the five FMUs in one process, bit for bit as fmpy flies the
+host flies the lemniscate with its four FMUs in one process, bit for bit as fmpy flies the
 same FMUs. The same FMUs without their bundled runtime, with a damaged one, or on a host
 whose glibc is older than the one they need, fail at fmi2Instantiate with one log message
 naming the file and what to do, and the host goes on.
@@ -33,7 +33,7 @@ from tests.test_c_host import LEMNISCATE, _load_csv, host, probe  # noqa: F401 (
 pytestmark = pytest.mark.interop
 
 TOOLS = Path(os.environ.get("QUADFMU_TOOLS", Path(__file__).resolve().parents[2] / "shared" / "tools"))
-FLIGHT = ("QuadPlant", "QuadReference", "QuadPositionController", "QuadAttitudeController", "QuadSequencer")
+FLIGHT = ("QuadPlant", "QuadReference", "QuadController", "QuadSequencer")   # the lemniscate's FMUs
 
 
 @pytest.fixture(scope="module")
@@ -111,7 +111,7 @@ def test_the_checkers_run_every_standalone_fmu_with_no_python_on_the_machine(nam
 @pytest.mark.slow
 def test_the_c_host_flies_the_lemniscate_with_no_python_on_the_machine_as_fmpy_does(namespace, standalone_fmus,
                                                                                    host, poison, tmp_path):
-    """The lemniscate's five standalone FMUs (the sequencer included) in one C process share the
+    """The lemniscate's four standalone FMUs (the sequencer included) in one C process share the
     first one's interpreter (LD_DEBUG shows one libpython, the bundled one) and give fmpy's
     numbers bit for bit."""
     four = {n: standalone_fmus[n] for n in FLIGHT}
