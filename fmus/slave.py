@@ -64,7 +64,7 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variabil
 from pythonfmu.variables import Boolean, Integer, Real, String
 
 from quadfmu import __version__
-from quadfmu.plant.validation import ParameterError
+from quadfmu.plant.validation import ParameterError, StepError
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _CAST = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
@@ -543,6 +543,10 @@ class QuadfmuSlave(Fmi2Slave):
         saved = store[self._out0:]
         try:
             self.step(float(current_time), float(step_size))
+        except StepError as exc:
+            store[self._out0:] = saved
+            self.log(f"{self.instance_name}: doStep at t = {current_time:.6g} s refused: {exc}", Fmi2Status.error)
+            return False
         except Exception:
             store[self._out0:] = saved
             self.log(f"{self.instance_name}: doStep at t = {current_time:.6g} s failed: "

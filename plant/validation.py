@@ -17,6 +17,11 @@ class ParameterError(ValueError):
         self.reason = message
 
 
+class StepError(ValueError):
+    """A step the model refuses, for the reason its message gives (a state it cannot go on
+    from); a host sees it as a refused step with that message."""
+
+
 def finite(name: str, value: object) -> float:
     try:
         x = float(value)  # type: ignore[arg-type]
