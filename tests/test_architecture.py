@@ -40,7 +40,7 @@ RULES: dict[str, tuple[set[str] | str, set[str] | str]] = {
                         {"numpy", "fmpy", "lxml", "hypothesis", "fmu_manipulation_toolbox", "libcosimpy",
                          "ecospy"}),
     "quadfmu.report": ({"quadfmu.paper", "quadfmu.plant", "quadfmu.controllers", "quadfmu.fmus",
-                        "quadfmu.orchestrator"}, {"numpy", "matplotlib", "scipy"}),
+                        "quadfmu.orchestrator", "quadfmu.interop"}, {"numpy", "matplotlib", "scipy"}),
     "quadfmu": (ALL, ALL),       # the package root: the command line and its benchmark
 }
 
