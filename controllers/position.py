@@ -305,6 +305,14 @@ class PositionControllerBase:
         self._w_d_dot_prev = self._w_d_dot_next = (vals[0], vals[1], vals[2])
         self.set_law_state(vals[3:])
 
+    def computed_w_d_dot(self) -> Vec3:
+        """w_d_dot of the last computed sample, which :meth:`advance` commits."""
+        return self._w_d_dot_next
+
+    def set_computed_w_d_dot(self, w_d_dot: object) -> None:
+        v = [float(x) for x in w_d_dot]  # type: ignore[attr-defined]
+        self._w_d_dot_next = (v[0], v[1], v[2])
+
     # -- hooks -------------------------------------------------------------
     def reset_law(self) -> None:
         pass
@@ -334,6 +342,12 @@ class PositionControllerBase:
 
     def integrator(self) -> Vec3:
         """The integrator state reported as the ``eta`` output (inertial)."""
+        return ZERO3
+
+    def integral_bias(self, k_min: float) -> Vec3:
+        """The bias b (inertial) that the law's integral action cancels at its present state:
+        s(k_eta eta, eps2 k_min) for the saturated law, whose equilibrium of (49) has b = s2;
+        0 for a law without integral action."""
         return ZERO3
 
     def hold(self) -> None:
@@ -574,6 +588,13 @@ class SaturatedPositionController(IntegralState):
         self._eta_dot = eta_dot
         ctx = _SaturatedLawContext(u1, u2, s1, x_v, u_sl, y, cc, kap1, beta1, r1, k1, k2, eta_dot, My)
         return u_sl, ctx
+
+    def integral_bias(self, k_min: float) -> Vec3:
+        if not self.use_integral:
+            return ZERO3
+        k_eta = self._gains[2]
+        eta = self.eta
+        return S.sat((k_eta * eta[0], k_eta * eta[1], k_eta * eta[2]), self.eps2 * k_min, self.p)
 
     def bias_hat(self, ctx: _SaturatedLawContext) -> Vec3:
         """s(k_eta eta, eps2 k_min): at the equilibrium of (49) it cancels the bias, b = s2."""

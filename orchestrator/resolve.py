@@ -36,6 +36,8 @@ class ModelInfo:
     # output name -> names of the variables it depends on; None = all inputs (FMI 2.0
     # rule for a missing dependencies attribute)
     dependencies: dict[str, tuple[str, ...] | None]
+    # the same for the initial values (ModelStructure/InitialUnknowns) of the outputs listed there
+    initial_dependencies: dict[str, tuple[str, ...] | None] = field(default_factory=dict)
 
     @classmethod
     def from_fmpy(cls, md: Any) -> "ModelInfo":
@@ -57,9 +59,14 @@ class ModelInfo:
         for v in variables.values():
             if v.causality == "output" and v.name not in deps:
                 deps[v.name] = None
+        initial: dict[str, tuple[str, ...] | None] = {}
+        for u in getattr(md, "initialUnknowns", None) or ():
+            if u.variable.causality == "output":
+                initial[u.variable.name] = None if u.dependencies is None else \
+                    tuple(d.name for d in u.dependencies)
         ident = md.coSimulation.modelIdentifier if md.coSimulation is not None else md.modelName
         return cls(model_name=md.modelName, guid=md.guid, model_identifier=ident,
-                   variables=variables, dependencies=deps)
+                   variables=variables, dependencies=deps, initial_dependencies=initial)
 
     def names(self, causality: str, type_: str | None = None) -> list[str]:
         return [v.name for v in self.variables.values()
@@ -72,6 +79,15 @@ class ModelInfo:
     @property
     def outputs(self) -> list[str]:
         return self.names("output")
+
+    def initial_follows_inputs(self) -> bool:
+        """True when the initial value of an output depends on an input (InitialUnknowns): a
+        controller's, whether or not its outputs have direct feedthrough in the steps."""
+        for deps in self.initial_dependencies.values():
+            names = self.inputs if deps is None else deps
+            if any(self.variables[d].causality == "input" for d in names if d in self.variables):
+                return True
+        return False
 
     def has_feedthrough(self, output: str) -> bool:
         """True when the output depends directly on at least one input."""
@@ -209,8 +225,10 @@ class _Resolver:
     def parameters(self) -> dict[str, list[tuple[Variable, Any]]]:
         parameters: dict[str, list[tuple[Variable, Any]]] = {}
         for name, spec in self.fmus.items():
+            have = self.infos[name].variables
             parameters[name] = [self.start_value(name, spec, pname, value)
-                                for pname, value in spec.parameters.items()]
+                                for pname, value in spec.parameters.items()
+                                if pname in have or pname not in spec.optional]
         return parameters
 
     def start_value(self, name: str, spec: FmuSpec, pname: str, value: Any) -> tuple[Variable, Any]:
@@ -232,7 +250,7 @@ class _Resolver:
         """The scalar links of [[connections]], and the link into each connected input."""
         links: list[Link] = []
         into: dict[tuple[str, str], Link] = {}
-        for c in self.scenario.connections:
+        for c in self.scenario.connections_for_variant(self.variant):
             for key, sf, sv, tf, tv in self.connection_pairs(c):
                 link = self.link(key, sf, sv, tf, tv, into)
                 into[(tf, tv.name)] = link
@@ -365,7 +383,7 @@ class _Resolver:
         """A note for each [[agree]] entry whose variables start with different values (as
         set here, else their start values)."""
         notes = []
-        for a in self.scenario.agree:
+        for a in self.scenario.agree_for_variant(self.variant):
             values = []
             for j, sig in enumerate(a.variables):
                 fmu, var = split_signal(sig)
