@@ -291,7 +291,8 @@ class _Resolver:
                     feedthrough=self.infos[sf].has_feedthrough(sv.name))
 
     # ------------------------------------------------------------------ events
-    def events(self, into: Mapping[tuple[str, str], Link]) -> list[tuple[int, float, list[tuple[str, Variable, Any]]]]:
+    def events(self, into: Mapping[tuple[str, str], Link]
+               ) -> list[tuple[int, float, list[tuple[str, Variable, Any]]]]:
         events = []
         for e in self.scenario.events:
             sets = [self.event_value(f"{e.key}.set.{fmu}.{var}", fmu, var, value, into)
