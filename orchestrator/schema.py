@@ -148,6 +148,11 @@ Every key, with an example value (times in seconds; "optional" keys may be left 
     [variants.nested]
     fmus.position.fmu = "QuadPositionNested"
 
+    [variants.split]               # optional: the variant flies another system: the FMUs,
+    label = "two controller FMUs"  # connections and [[agree]] of that file (relative to this
+    system = "base/split.toml"     # one; it may extend another); an FMU of the same key takes
+                                   # the scenario's parameters too (of another model: those it has)
+
     [[comparisons]]                # a variant's metric against other variants'
     name = "ours no worse than nested"   # optional
     metric = "rmse_m"
@@ -204,7 +209,12 @@ A scenario can start from another one and say only what differs::
     file = "yaw.png"
     remove = true                      # deletes the named entry
 
-Tables merge key by key; any other value replaces the base's. Five arrays of tables merge
+    [fmus.controller]                  # a table with replace = true takes the base's place
+    replace = true                     # whole (its keys are not merged with the base's)
+    fmu = "QuadPositionController"
+
+Tables merge key by key (a table with ``replace = true`` is taken whole); any other value
+replaces the base's. Five arrays of tables merge
 entry by entry, each by one key: ``[[criteria]]``, ``[[comparisons]]`` and ``[[claims]]`` by
 ``name`` (a criterion without one by its ``metric``), ``[[plots]]`` by ``file``, ``[[agree]]``
 by ``variables``. An entry that names one of the base's changes it, ``replace = "<name>"``

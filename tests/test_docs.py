@@ -91,6 +91,10 @@ def test_the_schemas_example_is_a_scenario_and_shows_every_key_the_reader_takes(
     from quadfmu.orchestrator import parse_scenario
     from quadfmu.orchestrator.sweep.design import parse_file_design
 
+    # read as a file of scenarios/ would be (a variant's system file is relative to it)
+    def parse_scenario(d, _parse=parse_scenario):
+        return _parse(d, base_dir=ROOT / "scenarios")
+
     data = _schema_example()
     parse_scenario(data)
     arrays = {name: [(name, i) for i in range(len(data[name]))]
