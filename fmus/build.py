@@ -63,6 +63,7 @@ SLAVES = {
     "QuadSensors": "quadfmu_sensors.py",
     "QuadWind": "quadfmu_wind.py",
     "QuadSequencer": "quadfmu_sequencer.py",
+    "QuadConventions": "quadfmu_conventions.py",
 }
 
 #: the packages whose modules may run inside an FMU (tools such as this builder never do)

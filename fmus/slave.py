@@ -32,7 +32,9 @@ Step semantics: ``doStep(t, h)`` samples the inputs at t. A controller
 (``FEEDTHROUGH = True``) computes its command from them and holds it over [t, t+h);
 a plant or source (``FEEDTHROUGH = False``) integrates over [t, t+h) and its outputs
 are then the values at t+h. Outputs of a slave without feedthrough are declared with
-``dependencies=""``.
+``dependencies=""``; a slave with feedthrough whose outputs depend on some inputs only (an
+adapter with two independent paths) names them in ``DEPENDS`` (output port -> input ports),
+and ModelStructure lists exactly those.
 
 Initialization and direct feedthrough: every output is ``initial="calculated"``
 and listed in ``ModelStructure/InitialUnknowns`` with what it depends on (a
@@ -84,6 +86,9 @@ class QuadfmuSlave(Fmi2Slave):
     INPUTS: tuple = ()
     OUTPUTS: tuple = ()
     FEEDTHROUGH = True
+    #: output port name -> the input port names it depends on (a slave with feedthrough whose
+    #: outputs do not all depend on every input); None: as FEEDTHROUGH says, for every output
+    DEPENDS: dict | None = None
     DESCRIPTION = ""
 
     def __init__(self, **kwargs):
@@ -235,13 +240,25 @@ class QuadfmuSlave(Fmi2Slave):
         if not self.FEEDTHROUGH:
             for unknown in structure.iter("Unknown"):
                 unknown.set("dependencies", "")
+        # the inputs each output depends on: all (a controller), none (a plant or a source), or
+        # those of the input ports that DEPENDS names for its port
+        depends = {n: inputs for port in self.OUTPUTS for n in port.names} if self.FEEDTHROUGH else \
+            {n: [] for port in self.OUTPUTS for n in port.names}
+        if self.DEPENDS is not None:
+            ports = {port.name: port for port in self.INPUTS}
+            names = {i: n for n, i in index.items()}
+            for port in self.OUTPUTS:
+                on = sorted(index[n] for p in self.DEPENDS[port.name] for n in ports[p].names)
+                depends.update({n: on for n in port.names})
+            for unknown in structure.find("Outputs").iter("Unknown"):
+                name = names[int(unknown.get("index"))]
+                unknown.set("dependencies", " ".join(map(str, depends[name])))
         # initial values: a controller's outputs follow its inputs and parameters, a plant's
         # or a source's follow its parameters (its initial state)
-        known = sorted(inputs + params) if self.FEEDTHROUGH else params
         initial = SubElement(structure, "InitialUnknowns")
         for name in sorted((n for port in self.OUTPUTS for n in port.names), key=index.get):
             SubElement(initial, "Unknown", index=str(index[name]),
-                       dependencies=" ".join(map(str, known)))
+                       dependencies=" ".join(map(str, sorted(depends[name] + params))))
         return root
 
     # -- value access: fast for the lists a host repeats, safe for the rest --
