@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 from typing import Callable
 
-from quadfmu import __version__, api, bench
+from quadfmu import __version__, api, bench, slotmatch
 from quadfmu.interop import counterparts, hostenv, masters, ssp
 from quadfmu.interop.compliance import command as compliance
 from quadfmu.orchestrator import command as engine
@@ -116,6 +116,9 @@ COMMANDS: dict[str, Command] = {
                                                 scenarios_dir())),
     "host-env": Command("print the environment a non-Python FMI host needs for these FMUs",
                         hostenv.configure, hostenv.command),
+    "slot": Command("match a foreign FMU's variables to a slot of the loop (plant, position, attitude, "
+                    "controller, reference, sequencer): what matches, what is missing, what needs the "
+                    "conventions adapter", slotmatch.configure, slotmatch.command),
     "counterparts": Command("build the native C counterparts (a plant and an attitude controller in other "
                             "tools' conventions) into a folder", counterparts.configure, counterparts.command),
 }

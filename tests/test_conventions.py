@@ -390,3 +390,16 @@ def test_the_model_description_lists_each_path_s_dependencies(quad_fmus):
             assert deps == state_in, u.variable.name
         else:
             assert deps == command_in, u.variable.name
+
+
+def test_euler_angles_in_enu_flu_are_roll_minus_pitch_and_pi_over_2_minus_yaw():
+    """M = Rz(pi/2) C, so M Rz(psi) Ry(theta) Rx(phi) C = Rz(pi/2 - psi) Ry(-theta) Rx(phi): the map
+    `quadfmu slot` writes for a yaw in ENU (psi_ENU = pi/2 - psi_NED, its rates negated)."""
+    for _ in range(N):
+        R = rotation(rand_q())
+        phi, theta, psi = cv.euler_from_matrix(R)
+        if abs(abs(theta) - math.pi / 2) < 1e-3:
+            continue                              # gimbal lock: roll and yaw are not separate there
+        f_phi, f_theta, f_psi = cv.euler_from_matrix(cv.matrix_to_frames(R, "ENU", "FLU"))
+        assert abs(f_phi - phi) < 1e-12 and abs(f_theta + theta) < 1e-12
+        assert abs(math.remainder(f_psi - (math.pi / 2 - psi), 2 * math.pi)) < 1e-12
