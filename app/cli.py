@@ -9,7 +9,7 @@ and the command line are one code path.
     quadfmu sweep SCENARIO [--grid NAME=VALUES ...] [--sample NAME=DIST ...] [--samples N]
                            [--workers N] [--dask ADDRESS|local] [--out DIR] [--resume] ...
     quadfmu list | build --out DIR | bench [--sweep] | report | sim-to-real | calibrate | check
-            | masters | export-ssp | host-env | counterparts --out DIR | slot SLOT FILE.fmu
+            | masters | export-ssp | host-env | counterparts --out DIR [--compare] | slot SLOT FILE.fmu
 
 Exit codes: 0 when the run completed and every criterion and comparison passed; 1 when
 one failed or the run failed or diverged; 2 on bad input, reported as one line on stderr.
@@ -21,8 +21,8 @@ import sys
 from pathlib import Path
 from typing import Callable
 
-from quadfmu import __version__, api, bench, slotmatch
-from quadfmu.interop import counterparts, hostenv, masters, ssp
+from quadfmu import __version__, api, bench, counterparts, slotmatch
+from quadfmu.interop import hostenv, masters, ssp
 from quadfmu.interop.compliance import command as compliance
 from quadfmu.orchestrator import command as engine
 from quadfmu.orchestrator.command import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, Command, model_resolver
@@ -120,7 +120,8 @@ COMMANDS: dict[str, Command] = {
                     "controller, reference, sequencer): what matches, what is missing, what needs the "
                     "conventions adapter", slotmatch.configure, slotmatch.command),
     "counterparts": Command("build the native C counterparts (a plant and an attitude controller in other "
-                            "tools' conventions) into a folder", counterparts.configure, counterparts.command),
+                            "tools' conventions) into a folder; --compare: their agreement with quadfmu's",
+                            counterparts.configure, counterparts.command),
 }
 
 

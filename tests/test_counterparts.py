@@ -18,11 +18,8 @@ import numpy as np
 import pytest
 
 from quadfmu import paper
-from quadfmu.controllers.attitude import BacksteppingAttitudeController
+from quadfmu.counterparts import Native, compare_attitude, compare_plant, foreign_start
 from quadfmu.interop import counterparts as cp
-from quadfmu.plant.conventions import ConventionsAdapter, quaternion_to_frames, scalar_first
-from quadfmu.plant.dynamics import QuadrotorPlant
-from quadfmu.plant.kinematics import qnormalize
 
 pytestmark = pytest.mark.interop
 
@@ -38,60 +35,6 @@ def counterparts(tmp_path_factory):
         return cp.build_all(tmp_path_factory.mktemp("counterparts"))
     except cp.CounterpartUnavailable as e:
         pytest.skip(str(e))
-
-
-class Native:
-    """One instance of a counterpart through fmpy, variables by name."""
-
-    def __init__(self, path, real=None, boolean=None, name="c"):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
-        self.md = read_model_description(str(path))
-        self.var = {v.name: v for v in self.md.modelVariables}
-        self.dir = extract(str(path))
-        self.messages = []
-        self.s = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
-                           modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
-        self.s.instantiate(loggingOn=True, callbacks=callbacks(self.messages))
-        self.s.setupExperiment(startTime=0.0)
-        if real:
-            self.set(real)
-        if boolean:
-            self.s.setBoolean([self.var[k].valueReference for k in boolean], list(boolean.values()))
-        self.s.enterInitializationMode()
-        self.s.exitInitializationMode()
-
-    def set(self, values):
-        self.s.setReal([self.var[k].valueReference for k in values], [float(x) for x in values.values()])
-
-    def get(self, names):
-        return self.s.getReal([self.var[k].valueReference for k in names])
-
-    def close(self):
-        self.s.terminate()
-        self.s.freeInstance()
-        shutil.rmtree(self.dir, ignore_errors=True)
-
-
-def callbacks(messages):
-    """FMI callbacks whose logger appends each message (the text the FMU passes) to ``messages``."""
-    from fmpy import calloc, free
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                           fmi2CallbackLoggerTYPE, fmi2StepFinishedTYPE)
-
-    def logger(env, instance, status, category, message):
-        messages.append((message or b"").decode("utf-8", "replace"))
-
-    cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(logger)
-    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    cb.stepFinished = fmi2StepFinishedTYPE()
-    _KEEP.append(cb)            # the C side keeps the pointers for the instance's life
-    return cb
-
-
-_KEEP: list = []
 
 
 def vec(name, n, first=1):
@@ -144,26 +87,28 @@ def test_fmpy_validates_each_counterpart_and_its_start_values_are_its_binary_s(c
 
 
 def test_an_invalid_parameter_is_refused_at_initialization_naming_it(counterparts):
-    from fmpy.fmi1 import FMICallException
-    for name, bad, key in (("CounterpartPlant", {"m": -0.55}, "'m'"), ("CounterpartPlant", {"J[2,2]": -1.0}, "'J'"),
-                           ("CounterpartAttitude", {"K_q[2]": 0.0}, "'K_q[2]'")):
-        with pytest.raises(FMICallException):
-            Native(counterparts[name], real=bad)
-    # the message names the parameter
+    """fmi2ExitInitializationMode returns fmi2Error, and the logged message names the parameter."""
     from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import FMU2Slave
-    md = read_model_description(str(counterparts["CounterpartPlant"]))
-    d = extract(str(counterparts["CounterpartPlant"]))
-    msgs: list = []
-    s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="CounterpartPlant", instanceName="bad")
-    s.instantiate(loggingOn=True, callbacks=callbacks(msgs))
-    s.setReal([next(v.valueReference for v in md.modelVariables if v.name == "k_f")], [0.0])
-    s.enterInitializationMode()
-    with pytest.raises(FMICallException):
-        s.exitInitializationMode()
-    assert any("'k_f'" in m for m in msgs), msgs
-    s.freeInstance()
-    shutil.rmtree(d, ignore_errors=True)
+    from quadfmu.counterparts import _callbacks
+    for name, bad, key in (("CounterpartPlant", {"m": -0.55}, "'m'"), ("CounterpartPlant", {"J[2,2]": -1.0}, "'J'"),
+                           ("CounterpartPlant", {"k_f": 0.0}, "'k_f'"), ("CounterpartAttitude", {"K_q[2]": 0.0}, "'K_q[2]'")):
+        md = read_model_description(str(counterparts[name]))
+        d = extract(str(counterparts[name]))
+        msgs: list = []
+        cb = _callbacks(msgs)
+        s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=name, instanceName="bad")
+        s.instantiate(loggingOn=True, callbacks=cb)
+        s.setReal([next(v.valueReference for v in md.modelVariables if v.name == k) for k in bad], list(bad.values()))
+        s.enterInitializationMode()
+        with pytest.raises(FMICallException):
+            s.exitInitializationMode()
+        assert any(key in m for m in msgs), msgs
+        with pytest.raises(FMICallException):
+            s.doStep(0.0, 0.01)                 # and it refuses to step
+        s.freeInstance()
+        shutil.rmtree(d, ignore_errors=True)
 
 
 def test_the_fmu_state_restores_a_run_bit_for_bit(counterparts):
@@ -192,57 +137,17 @@ def test_the_fmu_state_restores_a_run_bit_for_bit(counterparts):
 # --------------------------------------------------------------------------- the C attitude law
 
 
-def _sf(q):
-    return (q[3], q[0], q[1], q[2])
-
-
-def _rv(rng, k):
-    return tuple(rng.uniform(-k, k) for _ in range(3))
-
-
-INPUTS = (vec("state.q", 4) + vec("state.w", 3) + vec("attitude_ref.q_d", 4) + vec("attitude_ref.w_d", 3)
-          + vec("attitude_ref.w_d_dot", 3) + vec("coupling.K_delta", 3) + vec("coupling.K_delta_dot", 3)
-          + vec("coupling.a_d", 3) + vec("coupling.j_d", 3))
-OUTPUTS = (vec("attitude_cmd.tau", 3) + vec("attitude_cmd.e_q", 4) + vec("attitude_cmd.e_w", 3)
-           + vec("attitude_cmd.q_i", 3) + ["attitude_cmd.sigma"])
-
-
 @pytest.mark.parametrize("conversion, use_integral", [("paper", True), ("exact", True), ("paper", False)])
 def test_the_c_attitude_law_agrees_with_controllers_attitude(counterparts, conversion, use_integral):
     """500 samples of random admissible inputs (unit quaternions q near a random walk and q_d
     anywhere, so q4e takes both signs; rates, accelerations, K_delta, a_d, j_d of the loop's order),
     the controller disabled for the first 20 then enabled (the sign latch (65) at the first enabled
-    sample), the same gains set in both: tau, e_q, e_w, q_i and sigma agree to 1e-13 relative."""
-    py = BacksteppingAttitudeController(conversion=conversion, use_integral=use_integral)
-    gains = {f"{k}[{i + 1}]": float(getattr(py.gains, attr)[i])
-             for k, attr in (("K_w", "k_w"), ("K_q", "k_q"), ("K_i", "k_i")) for i in range(3)}
-    c = Native(counterparts["CounterpartAttitude"], real=gains, boolean={"use_integral": use_integral})
-    rng = random.Random(hash((conversion, use_integral)) & 0xFFFF)
-    q = qnormalize(tuple(rng.gauss(0, 1) for _ in range(4)))
-    worst = 0.0
-    try:
-        for k in range(500):
-            q = qnormalize(tuple(x + 0.05 * rng.gauss(0, 1) for x in q))
-            q_d = qnormalize(tuple(rng.gauss(0, 1) for _ in range(4)))
-            w, w_d, w_d_dot, K, K_dot = _rv(rng, 3), _rv(rng, 2), _rv(rng, 5), _rv(rng, 1), _rv(rng, 1)
-            a_d, j_d = _rv(rng, 4), _rv(rng, 4)
-            enable = k >= 20
-            c.set(dict(zip(INPUTS, (*_sf(q), *w, *_sf(q_d), *w_d, *w_d_dot, *K, *K_dot, *a_d, *j_d))))
-            c.s.setBoolean([c.var["enable"].valueReference], [enable])
-            c.s.doStep(k * H, H)
-            got = c.get(OUTPUTS)
-            ref = py.compute(q, w, q_d, w_d, w_d_dot, K, K_dot, a_d, j_d, enable)
-            py.advance(H)
-            want = (*ref.tau, *_sf(ref.e_q), *ref.e_w, *ref.q_i, ref.sigma)
-            scale = max(1.0, max(abs(x) for x in want))
-            worst = max(worst, max(abs(a - b) for a, b in zip(got, want)) / scale)
-            if enable:
-                assert got[-1] in (1.0, -1.0)
-    finally:
-        c.close()
+    sample), the same gains set in both: tau, e_q, e_w, q_i and sigma agree to 1e-13 of max(1, |outputs|),
+    and the torque to 1e-12 of its own size."""
+    worst_tau, worst = compare_attitude(counterparts["CounterpartAttitude"], conversion, use_integral, seed=7)
     print(f"C attitude law against controllers/attitude.py ({conversion}, integral {use_integral}): "
-          f"largest difference {worst:.3g} of max(1, |outputs|)")
-    assert worst <= 1e-13
+          f"torque {worst_tau:.3g} of |tau|, every output {worst:.3g} of max(1, |outputs|)")
+    assert worst <= 1e-13 and worst_tau <= 1e-12
 
 
 def test_the_c_attitude_law_holds_its_torque_between_steps(counterparts):
@@ -263,45 +168,14 @@ def test_the_c_attitude_law_holds_its_torque_between_steps(counterparts):
 # --------------------------------------------------------------------------- the C plant
 
 
-def _foreign_start(p0_ned):
-    """The C plant's r_start and q_start for quadfmu's plant at rest at p0 (NED), level, nose north."""
-    q0 = scalar_first(quaternion_to_frames((0.0, 0.0, 0.0, 1.0), "ENU", "FLU"))
-    r0 = (p0_ned[1], p0_ned[0], -p0_ned[2])
-    return {**dict(zip(vec("r_start", 3), r0)), **dict(zip(vec("q_start", 4), q0))}
-
-
 def test_the_c_plant_flies_an_open_loop_manoeuvre_as_quadfmus_plant(counterparts):
     """3 s of a thrust and torque profile (T around m g, torques of 0.1-0.2 mN m), from 1 m up: quadfmu's
     plant (RK4, 4 substeps) and the C plant (ENU, FLU, world velocity, scalar-first quaternion, fed
     rotor speeds by the adapter, Dormand-Prince with rtol 1e-10), its state converted back by the
     adapter, agree to the integrators' difference: 1e-9 in position, velocity, attitude and rate."""
-    plant = Native(counterparts["CounterpartPlant"], real=_foreign_start((0.0, 0.0, -1.0)), boolean={"ground": False})
-    ours = QuadrotorPlant(ground=False, p0=(0.0, 0.0, -1.0))
-    command = ConventionsAdapter(command="from_quadfmu", actuation="rotor_speed", config="x", arm=0.18,
-                                 k_f=1.0e-5, k_m=1.3e-7)
-    state = ConventionsAdapter(state="to_quadfmu", world="ENU", body="FLU", quaternion="scalar_first",
-                               velocity="inertial")
-    outs = vec("r", 3) + vec("v", 3) + vec("q", 4) + vec("w", 3)
-    m, g = paper.M, paper.G
-    worst = 0.0
-    try:
-        for k in range(300):
-            t = k * H
-            T = m * g * (1.0 + 0.2 * math.sin(2.0 * t))
-            tau = (2e-4 * math.sin(3.0 * t), 1.5e-4 * math.cos(2.5 * t), 1e-4 * math.sin(1.7 * t))
-            cmd = command.compute(in_T=T, in_tau=tau)
-            assert cmd.clipped == 0
-            plant.set(dict(zip(vec("omega", 4), cmd.out_omega)))
-            plant.s.doStep(t, H)
-            ours.step(H, T, tau)
-            y = plant.get(outs)
-            o = state.compute(in_p=y[0:3], in_v=y[3:6], in_q=y[6:10], in_w=y[10:13])
-            for a, b in ((o.out_p, ours.p), (o.out_v, ours.v), (o.out_q, ours.q), (o.out_w, ours.w)):
-                worst = max(worst, max(abs(x - z) for x, z in zip(a, b)))
-    finally:
-        plant.close()
+    worst, climb = compare_plant(counterparts["CounterpartPlant"])
     print(f"C plant through the adapter against quadfmu's plant, 3 s open loop: largest state difference {worst:.3g}")
-    assert abs(ours.p[2] + 1.0) > 0.5          # it moved: the comparison is not of two resting bodies
+    assert climb > 0.5          # it moved: the comparison is not of two resting bodies
     assert worst <= 1e-9
 
 
@@ -451,7 +325,7 @@ def test_each_counterpart_flies_the_lemniscate_take_off_in_its_slot_as_quadfmus_
     ours = run_scenario(parse_scenario(copy.deepcopy(data), file="lemniscate-12s"), resolver=quad_fmus)
     if slot == "plant":
         m = slotmatch.match("plant", counterparts["CounterpartPlant"])
-        params = {"m": paper.M, "g": paper.G, "ground": True, **_foreign_start((0.0, 0.0, 0.0))}
+        params = {"m": paper.M, "g": paper.G, "ground": True, **foreign_start((0.0, 0.0, 0.0))}
         extra = {"conventions_command": {"config": "x", "arm": 0.18, "k_f": 1.0e-5, "k_m": 1.3e-7}}
         position = [f"conventions_state.out_p_{c}" for c in "xyz"]
     else:
