@@ -666,7 +666,7 @@ def report(m: SlotMatch) -> str:
     for inst, params in m.adapters.items():
         lines.append(f"  adapter {inst} (QuadConventions): " + ", ".join(f"{k} = {v!r}" for k, v in params.items()))
     if m.linear:
-        lines.append("  on the connections (a frame change): " + ", ".join(
+        lines.append("  on the connections (another frame or order): " + ", ".join(
             (f"{theirs} -> {ours}" if c == "output" else f"{ours} -> {theirs}") + (" x -1" if f < 0 else "")
             + (f" + {o:.6g}" if o else "") for ours, theirs, f, o, c in m.linear))
     if m.unfed:
