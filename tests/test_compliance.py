@@ -2,7 +2,8 @@
 
 Every check of ``quadfmu check`` runs on every built FMU (the baselines included),
 fed with the inputs of the lemniscate scenario, or, for the FMUs that scenario does not
-have (rotors, sensors, wind), of the AR.Drone experiment. Each check is also run on small
+have, of the AR.Drone experiment (rotors, sensors, wind) or of the lemniscate through the
+conventions adapters (QuadConventions). Each check is also run on small
 FMUs built here with one defect each, and must fail on exactly that defect; a
 well-made FMU of the same size passes them all.
 """
@@ -24,9 +25,12 @@ pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[1]
 LEMNISCATE = ROOT / "scenarios" / "lemniscate.toml"
 ARDRONE = ROOT / "scenarios" / "ardrone-experiment.toml"
-#: the FMUs that only the AR.Drone experiment has
+CONVENTIONS = ROOT / "scenarios" / "lemniscate-conventions.toml"
+#: the FMUs that only the AR.Drone experiment has, and the one only the adapters' lemniscate has
 ONLY_ARDRONE = ("QuadRotors", "QuadSensors", "QuadWind")
+ONLY_CONVENTIONS = ("QuadConventions",)
 STEPS = 1500          # 15 s: take-off, position control and the start of the lemniscate
+CONVENTIONS_STEPS = 600
 
 
 # --------------------------------------------------------------------------- built FMUs
@@ -44,6 +48,10 @@ def results(built):
     stimuli = check.stimuli_for_scenario(paths, LEMNISCATE, None, STEPS, lambda: fmus)
     only = {k: p for k, p in paths.items() if k in ONLY_ARDRONE}
     stimuli.update(check.stimuli_for_scenario(only, ARDRONE, None, STEPS, lambda: fmus))
+    # the stimuli come from a Jacobi run, where the adapters' four extra steps of lag make the
+    # loop diverge once position control starts (6.83 s): 6 s, the rest on the ground and the take-off
+    only = {k: p for k, p in paths.items() if k in ONLY_CONVENTIONS}
+    stimuli.update(check.stimuli_for_scenario(only, CONVENTIONS, None, CONVENTIONS_STEPS, lambda: fmus))
     res = check.run_checks(fmus, check.CHECKS, stimuli, n_steps=STEPS)
     return {(r.fmu, r.check): r for r in res}
 
@@ -65,10 +73,12 @@ def test_built_fmu_passes(results, built, name, which):
 def test_scenario_stimuli_reach_every_fmu(results):
     """Each built FMU is fed either its own instance's inputs or, for the baselines,
     the inputs of the instance with the same port set - never the generic stimulus: the
-    lemniscate's, and the AR.Drone experiment's for the FMUs that only it has."""
+    lemniscate's, and the AR.Drone experiment's or the adapters' lemniscate's for the FMUs that
+    only they have."""
     for (name, which), r in results.items():
         if which == "lifecycle":
-            want = "scenario ardrone-experiment" if name in ONLY_ARDRONE else "scenario lemniscate"
+            want = "scenario ardrone-experiment" if name in ONLY_ARDRONE else \
+                "scenario lemniscate-conventions" if name in ONLY_CONVENTIONS else "scenario lemniscate"
             assert want in r.detail, f"{name}: {r.detail}"
 
 
