@@ -31,7 +31,9 @@ ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
 FEEDTHROUGH = {"QuadPositionController", "QuadAttitudeController", "QuadPositionNested",
                "QuadPositionComponentwise", "QuadPositionComponentwiseRobust", "QuadRotors",
-               "QuadSensors"}
+               "QuadSensors", "QuadConventions"}
+#: feedthrough FMUs whose outputs each depend on some inputs only: the adapter's two paths
+PER_PATH = {"QuadConventions"}
 
 
 def _instance(path: Path, tmp_path: Path, name: str) -> tuple[FMU2Slave, dict]:
@@ -52,9 +54,14 @@ def test_model_description_declares_how_initial_values_are_computed(quad_fmus, m
     assert [u.variable.name for u in unknowns] == [v.name for v in outputs]
     inputs = {v.name for v in md.modelVariables if v.causality == "input"}
     params = {v.name for v in md.modelVariables if v.causality == "parameter"}
+    direct = {u.variable.name: None if u.dependencies is None else {d.name for d in u.dependencies}
+              for u in md.outputs}
     for u in unknowns:
         deps = {d.name for d in u.dependencies}
-        if model in FEEDTHROUGH:        # a controller's outputs follow its inputs and parameters
+        if model in PER_PATH:           # each output follows its own path's inputs, and the parameters
+            assert direct[u.variable.name] and direct[u.variable.name] < inputs
+            assert deps == direct[u.variable.name] | params
+        elif model in FEEDTHROUGH:      # a controller's outputs follow its inputs and parameters
             assert deps == inputs | params
         else:                           # a plant's or a source's initial outputs: its parameters
             assert deps == params

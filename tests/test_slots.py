@@ -3,6 +3,7 @@ quadfmu's master, and ``quadfmu slot`` on quadfmu's own FMUs, on foreign model d
 bad input."""
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
@@ -127,7 +128,7 @@ def _fmu_of_class(cls, folder: Path) -> Path:
     return path
 
 
-def _foreign(folder: Path, name: str, variables, version="2.0", cosim=True) -> Path:
+def _foreign(folder: Path, name: str, variables, version="2.0", cosim=True, dependencies=True) -> Path:
     """A zip with a hand-written model description: variables are (name, causality, description, unit)."""
     rows = []
     for i, (n, causality, desc, unit) in enumerate(variables):
@@ -140,7 +141,8 @@ def _foreign(folder: Path, name: str, variables, version="2.0", cosim=True) -> P
     cs = f'<CoSimulation modelIdentifier="{name}"/>' if cosim else f'<ModelExchange modelIdentifier="{name}"/>'
     xml = (f'<?xml version="1.0"?><fmiModelDescription fmiVersion="{version}" modelName="{name}" guid="x">{cs}'
            f'<ModelVariables>{"".join(rows)}</ModelVariables><ModelStructure><Outputs>'
-           + "".join(f'<Unknown index="{i}" dependencies=""/>' for i in outputs)
+           + "".join(f'<Unknown index="{i}"' + (' dependencies=""' if dependencies else "") + "/>"
+                     for i in outputs)
            + '</Outputs></ModelStructure></fmiModelDescription>')
     path = folder / f"{name}.fmu"
     with zipfile.ZipFile(path, "w") as zf:
@@ -221,7 +223,17 @@ def test_quaternion_order_and_frame_changes_outside_the_adapter_become_signed_pe
     assert yaw == {"psi_d": (-1.0, math.pi / 2), "psi_d_dot": (-1.0, 0.0)}
 
 
-def test_a_missing_required_port_is_a_verdict_exit_1(tmp_path):
+def test_a_plant_that_declares_no_output_dependencies_is_told_so(tmp_path):
+    """FMI 2.0: an output without a dependencies attribute depends on every input, so a plant that
+    declares none has direct feedthrough, which the plant slot does not expect."""
+    V = [(f"p_{a}", "output", "", "m") for a in "xyz"] + [("T", "input", "", "N")]
+    loose = slotmatch.match("plant", _foreign(tmp_path, "Loose", V, dependencies=False))
+    assert any("no dependencies declared" in n for n in loose.notes), loose.notes
+    tight = slotmatch.match("plant", _foreign(tmp_path, "Tight", V))
+    assert not any("feedthrough" in n for n in tight.notes), tight.notes
+
+
+def test_a_missing_required_port_is_a_verdict_exit_1(tmp_path, capsys):
     V = [("thrust", "input", "", "N")] + [(f"moment[{i}]", "input", "", "N.m") for i in (1, 2, 3)]
     V += [(f"quat[{i}]", "output", "", "") for i in (1, 2, 3, 4)]
     path = _foreign(tmp_path, "NoPosition", V)
@@ -231,6 +243,11 @@ def test_a_missing_required_port_is_a_verdict_exit_1(tmp_path):
                        text=True, timeout=120)
     assert r.returncode == 1, r.stdout + r.stderr
     assert "missing: p, v, w" in r.stdout and "quadfmu's (scalar last)" in r.stdout
+    from quadfmu.cli import main
+    assert main(["slot", "plant", str(path), "--json"]) == 1
+    data = json.loads(capsys.readouterr().out)
+    assert data["ok"] is False and data["missing"] == ["p", "v", "w"]
+    assert data["endpoints"]["T"] == ["slot", "thrust"] and data["endpoints"]["tau_z"] == ["slot", "moment[3]"]
 
 
 @pytest.mark.parametrize("case, expect", [

@@ -241,6 +241,7 @@ FMI2_Export fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference 
     Instance *c = (Instance *)comp;
     size_t i;
     if (c == NULL || !check_refs(c, vr, n, N_REAL, "fmi2GetReal")) return fmi2Error;
+    if (n > 0 && value == NULL) return fmi2Error;
     if (c->d.phase == P_INITIALIZATION || c->d.phase == P_STEP) {
         /* in initialization mode the outputs follow the parameters and inputs set so far */
         if (c->d.phase == P_INITIALIZATION && FEEDTHROUGH) {
@@ -277,6 +278,7 @@ FMI2_Export fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReferen
     Instance *c = (Instance *)comp;
     size_t i;
     if (c == NULL || !check_refs(c, vr, n, N_BOOLEAN, "fmi2GetBoolean")) return fmi2Error;
+    if (n > 0 && value == NULL) return fmi2Error;
     for (i = 0; i < n; i++) value[i] = c->d.b[vr[i]] ? fmi2True : fmi2False;
     return fmi2OK;
 }
@@ -297,6 +299,7 @@ FMI2_Export fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference 
     Instance *c = (Instance *)comp;
     size_t i;
     if (c == NULL || !check_refs(c, vr, n, N_REAL, "fmi2SetReal")) return fmi2Error;
+    if (n > 0 && value == NULL) return fmi2Error;
     for (i = 0; i < n; i++)
         if (!may_set(c, REAL_KIND[vr[i]], "fmi2SetReal", vr[i])) return fmi2Error;
     for (i = 0; i < n; i++) c->d.r[vr[i]] = value[i];
@@ -313,6 +316,7 @@ FMI2_Export fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReferen
     Instance *c = (Instance *)comp;
     size_t i;
     if (c == NULL || !check_refs(c, vr, n, N_BOOLEAN, "fmi2SetBoolean")) return fmi2Error;
+    if (n > 0 && value == NULL) return fmi2Error;
     for (i = 0; i < n; i++)
         if (!may_set(c, BOOLEAN_KIND[vr[i]], "fmi2SetBoolean", vr[i])) return fmi2Error;
     for (i = 0; i < n; i++) c->d.b[vr[i]] = value[i] ? 1 : 0;
