@@ -283,6 +283,15 @@ class Rotors:
 # ---------------------------------------------------------------------------- the adapter
 
 
+def _unit(q: Quat) -> Quat:
+    """``q / |q|``; the identity for a zero quaternion (inputs a host has not set yet: a master
+    that initializes the adapter before the model that feeds it)."""
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if not n > 0.0:
+        return Q_ONE
+    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+
+
 class ConventionOutputs:
     """One sample of :class:`ConventionsAdapter`: every output, by port name."""
     __slots__ = ("out_p", "out_v", "out_q", "out_euler", "out_R", "out_w",
@@ -349,11 +358,7 @@ class ConventionsAdapter:
     def _state_to_quadfmu(self, p, v, q, euler, R, w):
         world, body = self.world, self.body
         if self.attitude == "quaternion":
-            q_ours = quaternion_from_frames(read_quaternion(q, self.quaternion), world, body)
-            n = math.sqrt(sum(x * x for x in q_ours))
-            if not n > 0.0:
-                raise ValueError("the attitude quaternion input is zero")
-            q_ours = (q_ours[0] / n, q_ours[1] / n, q_ours[2] / n, q_ours[3] / n)
+            q_ours = _unit(quaternion_from_frames(read_quaternion(q, self.quaternion), world, body))
         else:
             Rf = matrix_from_euler(*euler) if self.attitude == "euler" else unflat(R)
             q_ours = quaternion_from_matrix(matrix_to_frames(Rf, world, body), self._hint)
@@ -366,10 +371,7 @@ class ConventionsAdapter:
 
     def _state_from_quadfmu(self, p, v, q, w):
         world, body = self.world, self.body
-        n = math.sqrt(sum(x * x for x in q))
-        if not n > 0.0:
-            raise ValueError("the attitude quaternion input is zero")
-        q = (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+        q = _unit(q)
         q_f = quaternion_to_frames(q, world, body)
         R_f = rotation(q_f)
         v_out = world_vector(velocity_to_world(v, q), world) if self.velocity == "inertial" \

@@ -420,3 +420,14 @@ def test_the_lemniscate_through_adapters_there_and_back_is_the_lemniscate(quad_c
     d = max(np.abs(a.signal(f"plant.p_{c}") - b.signal(f"plant.p_{c}")).max() for c in "xyz")
     print(f"lemniscate through the adapters against the lemniscate: largest |p - p_lemniscate| {d:.3g} m")
     assert d < 1e-12
+
+
+def test_inputs_not_set_yet_give_the_identity_attitude_not_an_error():
+    """A master may initialize the adapter before the model that feeds it (the FMU Container does):
+    all-zero inputs give level, at rest, in either direction."""
+    for state in cv.DIRECTIONS:
+        for attitude in cv.ATTITUDES:
+            out = cv.ConventionsAdapter(state=state, attitude=attitude, world="ENU", body="FLU",
+                                        quaternion="scalar_first").compute(
+                in_q=(0.0, 0.0, 0.0, 0.0), in_R=(0.0,) * 9)
+            assert abs(sum(x * x for x in out.out_q) - 1.0) < 1e-15
