@@ -20,7 +20,6 @@ import math
 import random
 import shutil
 import sys
-from pathlib import Path
 
 from quadfmu import paper
 from quadfmu.interop import counterparts as native

@@ -44,7 +44,6 @@ EXIT_OK, EXIT_MISSING, EXIT_BAD_INPUT = 0, 1, 2
 #: dependencies apart)
 FOREIGN = "slot"
 ADAPTERS = {"state": "conventions_state", "command": "conventions_command", "desired": "conventions_desired"}
-_ADAPTER_OF_BUNDLE = ADAPTERS
 
 
 class BadInput(ValueError):
@@ -450,8 +449,6 @@ def _match(slot: Slot, model: ForeignModel) -> SlotMatch:
     all_text = " ".join(v.description for v in model.variables)
     model_world, model_body = _first(_WORLD, all_text), _first(_BODY, all_text)
     ports: list[PortMatch] = []
-    used: set[str] = set()
-    found: dict[str, tuple] = {}          # port -> (variables, order style)
 
     for port in slot.ports:
         n = port.size
@@ -495,7 +492,6 @@ def _match(slot: Slot, model: ForeignModel) -> SlotMatch:
             continue
         variables, style = got
         pm.foreign = [v.name for v in variables]
-        used.update(pm.foreign)
         if pm.representation in ("rotor_speed", "rotor_thrust"):
             pm.conventions = {}
             pm.notes += _unit_notes(port, variables, "rad/s" if pm.representation == "rotor_speed" else "N")
@@ -505,27 +501,24 @@ def _match(slot: Slot, model: ForeignModel) -> SlotMatch:
             pm.notes += notes
             pm.notes += _unit_notes(port, variables, {"euler": "rad", "matrix": "1"}.get(pm.representation))
         pm.status = "matched"
-        found[port.name] = got
         ports.append(pm)
 
     # which bundles need the conventions adapter
     by_port = {p.port: p for p in ports}
     contract = {p.name: p for p in slot.ports}
-    needs: dict[str, dict] = {}
+    needs: list[str] = []                 # the bundles that need an adapter, in the slot's order
     for p in ports:
         sp = contract[p.port]
-        if p.status != "matched" or not sp.bundle:
-            continue
-        foreign = _foreign_convention(p.conventions)
-        if p.representation or foreign:
-            needs.setdefault(sp.bundle, {})
+        if p.status == "matched" and sp.bundle and sp.bundle not in needs and \
+                (p.representation or _foreign_convention(p.conventions)):
+            needs.append(sp.bundle)
     adapters: dict[str, dict] = {}
     endpoints: dict[str, tuple] = {}
     internal: list = []
     linear: list = []
     notes: list = []
     for bundle in needs:
-        inst = _ADAPTER_OF_BUNDLE[bundle]
+        inst = ADAPTERS[bundle]
         members = [p for p in slot.ports if p.bundle == bundle]
         params = adapters.setdefault(inst, {})
         conv: dict = {}

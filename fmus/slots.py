@@ -5,7 +5,8 @@ reference or flight sequencer.
 A slot is a place in the loop: the FMUs around it send it some signals and read others. Its
 contract lists every input and output with quadfmu's variable names, type, unit, frame and
 convention (read from the port tables of quadfmu's own FMUs in this folder, so the contract
-and the FMUs cannot drift apart), whether it is required, the other names a foreign model
+and the FMUs cannot drift apart; they are imported when the contracts are first asked for, so
+that importing this module loads no model), whether it is required, the other names a foreign model
 commonly gives it (the matcher of ``quadfmu slot`` uses them), the conversion of the
 conventions adapter (QuadConventions) that can supply it in another representation, and
 the step the slot expects: whether its outputs have direct feedthrough and how they are
@@ -28,11 +29,6 @@ import re
 from dataclasses import dataclass, field, replace
 
 from .ports import Port
-from .quadfmu_attitude import QuadAttitudeController
-from .quadfmu_plant import QuadPlant
-from .quadfmu_position import POSITION_CONTROLLER_INPUTS, POSITION_CONTROLLER_OUTPUTS
-from .quadfmu_reference import QuadReference
-from .quadfmu_sequencer import QuadSequencer
 
 #: quadfmu's conventions, the defaults of every frame and order below
 WORLD = "world NED (x north, y east, z down)"
@@ -228,6 +224,7 @@ def _thrust_output(table: dict[str, Port], frame_note: str = "") -> SlotPort:
 
 
 def _plant() -> Slot:
+    from .quadfmu_plant import QuadPlant
     ins, outs = _table(QuadPlant.INPUTS), _table(QuadPlant.OUTPUTS)
     ports = [
         _with_aliases(ins["T"], "input", True, "along body -z (FRD's up)", "magnitude, >= 0",
@@ -270,6 +267,7 @@ def _plant() -> Slot:
 
 
 def _position(name="position") -> Slot:
+    from .quadfmu_position import POSITION_CONTROLLER_INPUTS, POSITION_CONTROLLER_OUTPUTS
     ins, outs = _table(POSITION_CONTROLLER_INPUTS), _table(POSITION_CONTROLLER_OUTPUTS)
     ports = _state_inputs(ins, required=("p", "v")) + _reference_inputs(ins) + [_mode_input(ins)]
     ports += [
@@ -304,7 +302,7 @@ def _position(name="position") -> Slot:
 
 
 def _attitude() -> Slot:
-    t = QuadAttitudeController
+    from .quadfmu_attitude import QuadAttitudeController as t
     ins, outs = _table(t.INPUTS), _table(t.OUTPUTS)
     ports = _state_inputs(ins, required=("q", "w"))
     ports += [
@@ -338,6 +336,7 @@ def _attitude() -> Slot:
 
 
 def _reference() -> Slot:
+    from .quadfmu_reference import QuadReference
     outs = _table(QuadReference.OUTPUTS)
     ports = [p for p in _reference_inputs(outs)]
     ports = [SlotPort(p.name, "output", p.type, p.variables, p.unit, p.frame, p.convention, p.required,
@@ -354,6 +353,7 @@ def _reference() -> Slot:
 
 
 def _sequencer() -> Slot:
+    from .quadfmu_sequencer import QuadSequencer
     outs = _table(QuadSequencer.OUTPUTS)
     ports = (
         _with_aliases(outs["mode"], "output", True, "", "0 idle (T = 0), 1 take-off, 2 position control"),
@@ -373,6 +373,8 @@ def _controller() -> Slot:
     """The position and attitude laws in one FMU (QuadController): the state and the reference
     in, the thrust and torques out. Its ports are the position controller's inputs, the attitude
     controller's enable, T and tau, and the diagnostics of both laws."""
+    from .quadfmu_attitude import QuadAttitudeController
+    from .quadfmu_position import POSITION_CONTROLLER_INPUTS, POSITION_CONTROLLER_OUTPUTS
     pos_in, pos_out = _table(POSITION_CONTROLLER_INPUTS), _table(POSITION_CONTROLLER_OUTPUTS)
     att_in, att_out = _table(QuadAttitudeController.INPUTS), _table(QuadAttitudeController.OUTPUTS)
     ports = _state_inputs(pos_in) + _reference_inputs(pos_in) + [_mode_input(pos_in), _enable_input(att_in)]
@@ -400,9 +402,15 @@ def _controller() -> Slot:
         tuple(ports))
 
 
+_SLOTS: dict = {}
+
+
 def slots() -> dict[str, Slot]:
-    """Every slot of the loop, by name, in the loop's order."""
-    return {s.name: s for s in (_plant(), _position(), _attitude(), _controller(), _reference(), _sequencer())}
+    """Every slot of the loop, by name, in the loop's order (built once)."""
+    if not _SLOTS:
+        _SLOTS.update((s.name, s) for s in (_plant(), _position(), _attitude(), _controller(), _reference(),
+                                             _sequencer()))
+    return dict(_SLOTS)
 
 
 SLOT_NAMES = ("plant", "position", "attitude", "controller", "reference", "sequencer")

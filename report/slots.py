@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from quadfmu.fmus import build
-from quadfmu.fmus.slots import SLOT_NAMES, Slot, SlotPort, slots
+from quadfmu.fmus.slots import Slot, SlotPort, slots
 from quadfmu.orchestrator import parse_scenario, run_scenario
 
 OUT = Path("docs") / "slots"

@@ -8,7 +8,6 @@ from __future__ import annotations
 import copy
 import math
 import os
-import random
 import shutil
 import subprocess
 import sys

@@ -295,3 +295,12 @@ def test_name_readings():
     assert N((), "p", ("x",)) in slotmatch.parse_names("p_x")
     assert N((), "q", (0,)) in slotmatch.parse_names("q0")
     assert slotmatch.parse_names("bus.sub.pos(2)") == [N(("bus", "sub"), "pos", (2,))]
+
+
+def test_the_command_line_loads_no_model_until_a_command_asks_for_one():
+    """`quadfmu` imports the slot contracts' module at start; it must not import the models (an
+    in-process run chooses the compiled or the pure ones only while none is imported)."""
+    code = ("import sys, quadfmu.cli; print(sorted(m for m in sys.modules if m.startswith(('quadfmu.plant', "
+            "'quadfmu.controllers', 'quadfmu.fmus.quadfmu_'))))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == "[]", r.stdout + r.stderr
