@@ -9,7 +9,8 @@ and the command line are one code path.
     quadfmu sweep SCENARIO [--grid NAME=VALUES ...] [--sample NAME=DIST ...] [--samples N]
                            [--workers N] [--dask ADDRESS|local] [--out DIR] [--resume] ...
     quadfmu list | build --out DIR | bench [--sweep] | report | sim-to-real | calibrate
-            | every-master | check | masters | export-ssp | host-env
+            | every-master | check | masters | export-ssp | host-env | counterparts --out DIR [--compare]
+            | slot SLOT FILE.fmu
 
 Exit codes: 0 when the run completed and every criterion and comparison passed; 1 when
 one failed or the run failed or diverged; 2 on bad input, reported as one line on stderr.
@@ -21,7 +22,7 @@ import sys
 from pathlib import Path
 from typing import Callable
 
-from quadfmu import __version__, api, bench
+from quadfmu import __version__, api, bench, counterparts, slotmatch
 from quadfmu.interop import hostenv, masters, ssp
 from quadfmu.interop.compliance import command as compliance
 from quadfmu.orchestrator import command as engine
@@ -131,6 +132,12 @@ COMMANDS: dict[str, Command] = {
                                                 scenarios_dir())),
     "host-env": Command("print the environment a non-Python FMI host needs for these FMUs",
                         hostenv.configure, hostenv.command),
+    "slot": Command("match a foreign FMU's variables to a slot of the loop (plant, position, attitude, "
+                    "controller, reference, sequencer): what matches, what is missing, what needs the "
+                    "conventions adapter", slotmatch.configure, slotmatch.command),
+    "counterparts": Command("build the native C counterparts (a plant and an attitude controller in other "
+                            "tools' conventions) into a folder; --compare: their agreement with quadfmu's",
+                            counterparts.configure, counterparts.command),
 }
 
 

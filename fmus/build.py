@@ -64,6 +64,7 @@ SLAVES = {
     "QuadWind": "quadfmu_wind.py",
     "QuadSequencer": "quadfmu_sequencer.py",
     "QuadController": "quadfmu_controller.py",
+    "QuadConventions": "quadfmu_conventions.py",
 }
 
 #: the packages whose modules may run inside an FMU (tools such as this builder never do)
