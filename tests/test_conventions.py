@@ -409,13 +409,13 @@ def test_euler_angles_in_enu_flu_are_roll_minus_pitch_and_pi_over_2_minus_yaw():
 def test_the_lemniscate_through_adapters_there_and_back_is_the_lemniscate(quad_classes):
     """scenarios/lemniscate-conventions.toml: the plant's state to ENU/FLU, scalar first, world velocity
     and back, the command to rotor speeds and back, under Gauss-Seidel: every criterion passes, and
-    the flight is the lemniscate's to the rounding of the conversions (1e-12 m)."""
+    the flight is lemniscate-split's to the rounding of the conversions (1e-12 m)."""
     import numpy as np
     from pathlib import Path
     from quadfmu.orchestrator import run_scenario
     root = Path(__file__).resolve().parent.parent / "scenarios"
     a = run_scenario(root / "lemniscate-conventions.toml", resolver=quad_classes, in_process=True, plots=False)
-    b = run_scenario(root / "lemniscate.toml", resolver=quad_classes, in_process=True, plots=False)
+    b = run_scenario(root / "lemniscate-split.toml", resolver=quad_classes, in_process=True, plots=False)
     assert a.passed, [(c.name, c.value) for c in a.criteria if not c.passed]
     d = max(np.abs(a.signal(f"plant.p_{c}") - b.signal(f"plant.p_{c}")).max() for c in "xyz")
     print(f"lemniscate through the adapters against the lemniscate: largest |p - p_lemniscate| {d:.3g} m")

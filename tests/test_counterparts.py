@@ -314,7 +314,8 @@ def test_each_counterpart_flies_the_lemniscate_take_off_in_its_slot_as_quadfmus_
     from quadfmu import slotmatch
     from quadfmu.orchestrator import parse_scenario, run_scenario
     from quadfmu.orchestrator.reader import read_scenario_data
-    scenario = ROOT / "scenarios" / "lemniscate.toml"
+    # the two controller FMUs, so that the attitude law has a slot of its own
+    scenario = ROOT / "scenarios" / "lemniscate-split.toml"
     data = read_scenario_data(scenario)
     data["scenario"]["stop_time"] = 12.0
     for key in ("settle_lemniscate_s", "max_error_lemniscate_m", "rmse_m", "rmse_lap1_m", "rmse_lap2_m",
