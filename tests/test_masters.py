@@ -238,3 +238,29 @@ def test_outputs_in_initialization_follow_parameters_set_there(quad_fmus, tmp_pa
         events=[], step_size=0.01, start_time=0.0, n_steps=2, record=["position.T"])
     run = masters.run_ecos(spec)
     assert list(run.values[:, 0]) == [0.0, 0.0, 0.0]       # idle: no thrust, from t = 0 on
+
+
+def test_the_container_in_sequential_mode_flies_the_papers_loop_with_horizon_0(quad_fmus):
+    """A sequential host that steps the plant, the reference and the sequencer before the
+    controller hands it their new outputs: with horizon = preview = 0 and the sequencer's lead
+    = 0 QuadController then computes from the state its command applies to, and the FMU
+    Container's sequential mode, listed so, flies the paper's loop: lemniscate-split's flight
+    (the two controller FMUs with direct feedthrough under our Gauss-Seidel), bit for bit.
+    The same settings in a master that exchanges at communication points lag the loop a step,
+    and our Gauss-Seidel run of them diverges."""
+    need("container")
+    sc = read_scenario(SCENARIOS[0])
+    fmus = dict(sc.fmus)
+    fmus["controller"] = dataclasses.replace(fmus["controller"], parameters={
+        **fmus["controller"].parameters, "horizon": 0, "preview": 0})
+    fmus["sequencer"] = dataclasses.replace(fmus["sequencer"], parameters={**fmus["sequencer"].parameters, "lead": 0})
+    sc = dataclasses.replace(sc, fmus=fmus)
+    paper = run_scenario(SPLIT, resolver=quad_fmus, plots=False)
+    assert paper.status == "completed", paper.message
+    record = ["plant.p_x", "plant.p_y", "plant.p_z"]
+    spec = masters.system_from_scenario(sc, quad_fmus, record=record, algorithm="gauss-seidel")
+    spec = dataclasses.replace(spec, order=["reference", "plant", "sequencer", "controller"])
+    run = masters.run_container(spec, algorithm="gauss-seidel")
+    assert run.values.tobytes() == np.column_stack([paper.signal(s) for s in record]).tobytes()
+    lagged = run_scenario(dataclasses.replace(sc, stop_time=10.0), resolver=quad_fmus, plots=False)
+    assert lagged.status != "completed" or not lagged.passed
