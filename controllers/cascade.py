@@ -31,6 +31,14 @@ when the host hands it the state at t_(k+1) already (a sequential master that st
 plant first). ``preview`` is the same count for the reference inputs. Both lie in
 0 .. :data:`MAX_HORIZON`.
 
+The nominal model (2) has no acceleration bias. An unknown constant bias b would make every
+prediction err by b h^2/2 in position and b h in velocity, and the loop settle off p_d. By
+default (``predict_bias = "observer"``) the unit estimates it from its own prediction errors:
+each step it compares the inertial velocity it measures with the one its prediction of the
+step before gave for that instant, and moves its estimate by ``bias_gain`` of the difference
+over h; the prediction applies the estimate as an inertial bias. With an exact model the
+difference is 0 and the estimate stays 0; under a constant bias it converges to b.
+
 At the start time (initialization) the command is computed from the inputs there, with
 no prediction: the first command of the paper's loop.
 """
@@ -39,8 +47,8 @@ from __future__ import annotations
 import math
 
 from quadfmu.plant.dynamics import QuadrotorPlant
-from quadfmu.plant.kinematics import ZERO3, Quat, Vec3
-from quadfmu.plant.validation import StepError, integer, one_of
+from quadfmu.plant.kinematics import ZERO3, Quat, Vec3, matvec, rotation
+from quadfmu.plant.validation import ParameterError, StepError, finite, integer, one_of
 from .attitude import AttitudeCommand, BacksteppingAttitudeController
 from .position import PositionCommand, PositionControllerBase
 
@@ -50,9 +58,10 @@ MAX_HORIZON = 8
 #: one command as the vehicle applies it: thrust T (N) and torque tau (N m, body frame)
 Actuation = tuple[float, Vec3]
 #: what the prediction takes for the vehicle's unknown acceleration bias b (``predict_bias``):
-#: "zero", the nominal model (2); "integral", the bias the position law's integral action
-#: cancels at its present state, s(k_eta eta, eps2 k_min) (b = s2 at the equilibrium of (49))
-PREDICT_BIAS = ("zero", "integral")
+#: "observer", the bias its own one-step prediction errors show (module docstring); "zero",
+#: the nominal model (2); "integral", the bias the position law's integral action cancels at
+#: its present state, s(k_eta eta, eps2 k_min) (b = s2 at the equilibrium of (49))
+PREDICT_BIAS = ("observer", "zero", "integral")
 
 
 class CascadeCommand:
@@ -115,7 +124,7 @@ class PredictiveCascade:
 
     def __init__(self, position: PositionControllerBase, attitude: BacksteppingAttitudeController,
                  predictor: QuadrotorPlant, horizon: int = 1, preview: int = 1,
-                 predict_bias: str = "integral") -> None:
+                 predict_bias: str = "observer", bias_gain: float = 0.2) -> None:
         self.position = position
         self.attitude = attitude
         self.predictor = predictor
@@ -123,6 +132,10 @@ class PredictiveCascade:
         self.preview_steps = integer("preview", preview, 0, MAX_HORIZON)
         self.predict_bias = one_of("predict_bias", predict_bias, PREDICT_BIAS)
         self._bias_from_integral = predict_bias == "integral"
+        self._observer = predict_bias == "observer"
+        self.bias_gain = finite("bias_gain", bias_gain)
+        if not 0.0 < self.bias_gain <= 1.0:
+            raise ParameterError("bias_gain", f"must lie in (0, 1], got {bias_gain}")
         self._k_min = 0.0                        # k_min of the sample in effect
         self.reset()
 
@@ -131,6 +144,8 @@ class PredictiveCascade:
         self.attitude.reset()
         self._issued: list[Actuation] = []      # the commands of the last ``horizon`` steps, oldest first
         self._started = False           # initial() has given the command in effect
+        self._b_hat: Vec3 = ZERO3       # the observer's estimate of the bias b, inertial, m/s^2
+        self._one_step: Vec3 | None = None   # R v one step after the last measurement, as predicted
 
     # -- one sample --------------------------------------------------------------
     def _sample(self, p: Vec3, v: Vec3, q: Quat, w: Vec3, p_d: Vec3, v_d: Vec3, a_d: Vec3, j_d: Vec3,
@@ -164,12 +179,19 @@ class PredictiveCascade:
         self.attitude.advance(h)
         if self.horizon:
             model = self.predictor
-            b = self.position.integral_bias(self._k_min) if self._bias_from_integral else ZERO3
+            if self._observer:
+                b = self._observe(h, v, q)
+            elif self._bias_from_integral:
+                b = self.position.integral_bias(self._k_min)
+            else:
+                b = ZERO3
             # at rest on the model's ground (if it has one), as the plant starts a step there
             landed = model.ground and p[2] >= 0.0 and v == ZERO3 and w == ZERO3
             model.set_state((*p, *v, *q, *w, 1.0 if landed else 0.0))
-            for T, tau in self._issued:
+            for i, (T, tau) in enumerate(self._issued):
                 model.step(h, T, tau, b)
+                if i == 0:
+                    self._one_step = matvec(rotation(model.q), model.v)
             p, v, q, w = model.p, model.v, model.q, model.w
             if not math.isfinite(p[0] + p[1] + p[2] + v[0] + v[1] + v[2] + q[0] + q[1] + q[2] + q[3]
                                  + w[0] + w[1] + w[2]):
@@ -184,17 +206,35 @@ class PredictiveCascade:
             self._issued = self._issued[1:] + [cmd.actuation]
         return cmd
 
+    def _observe(self, h: float, v: Vec3, q: Quat) -> Vec3:
+        """The bias estimate b_hat after this measurement: the inertial velocity measured now
+        against the one the last prediction gave one step after the last measurement,
+        b_hat += bias_gain (R v - (R v)_predicted) / h. With no bias the prediction is exact and
+        b_hat stays 0; a constant bias shows as b h every step, which b_hat then removes."""
+        one = self._one_step
+        if one is not None:
+            Rv = matvec(rotation(q), v)
+            k = self.bias_gain / h
+            b = self._b_hat
+            self._b_hat = (b[0] + k * (Rv[0] - one[0]), b[1] + k * (Rv[1] - one[1]), b[2] + k * (Rv[2] - one[2]))
+        return self._b_hat
+
     # -- state -------------------------------------------------------------------
     def state(self) -> list[float]:
         """Both laws' states and the commands of the prediction's horizon."""
         pos = [*self.position.state(), *self.position.computed_w_d_dot()]
         att = self.attitude.state()
         issued = [x for T, tau in self._issued for x in (T, *tau)]
-        return [float(self._started), self._k_min, float(len(pos)), *pos, float(len(att)), *att, *issued]
+        one = [1.0, *self._one_step] if self._one_step is not None else [0.0, 0.0, 0.0, 0.0]
+        return [float(self._started), self._k_min, *self._b_hat, *one, float(len(pos)), *pos,
+                float(len(att)), *att, *issued]
 
     def set_state(self, state: object) -> None:
         s = [float(x) for x in state]  # type: ignore[attr-defined]
         self._k_min = s[1]
+        self._b_hat = (s[2], s[3], s[4])
+        self._one_step = (s[6], s[7], s[8]) if s[5] != 0.0 else None
+        s = s[:2] + s[9:]
         n = int(s[2])
         self.position.set_state(s[3:3 + n - 3])
         self.position.set_computed_w_d_dot(s[3 + n - 3:3 + n])

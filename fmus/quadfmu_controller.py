@@ -38,9 +38,12 @@ class QuadController(QuadfmuSlave):
                                            "vehicle at rest on it stays while the thrust does not lift it [-]"),
         vector("tau_max", "largest |torque| per body axis the prediction applies, as the vehicle's "
                           "actuators clip it (QuadPlant's tau_max); 0: no limit [N m], body frame"),
-        scalar("predict_bias", "String", "integral", "the acceleration bias b the prediction assumes: 'zero' "
-                                                 "(the nominal model (2)), or 'integral' = s(k_eta eta, eps2 "
-                                                 "k_min), the bias the integral action (46) cancels [-]"),
+        scalar("predict_bias", "String", "observer", "the acceleration bias b the prediction assumes: "
+                                                 "'observer' = the bias its one-step prediction errors show, "
+                                                 "'zero' (the nominal model (2)), or 'integral' = s(k_eta eta, "
+                                                 "eps2 k_min), the bias the integral action (46) cancels [-]"),
+        real("bias_gain", 0.2, "the observer's gain: the share of a one-step prediction error of the "
+                               "inertial velocity, over h, added to the bias estimate each step; in (0, 1] [-]"),
     )
     INPUTS = POSITION_CONTROLLER_INPUTS + (
         scalar("enable", "Boolean", True, "attitude law active; when false tau = 0 and its integrator "
@@ -62,5 +65,5 @@ class QuadController(QuadfmuSlave):
         predictor = QuadrotorPlant(m=P["m"], J=P["J"], g=P["g"], ground=P["ground"], substeps=P["substeps"],
                                    T_max=P["T_max"], tau_max=P["tau_max"])
         return PredictiveCascade(position, attitude, predictor, horizon=P["horizon"], preview=P["preview"],
-                                 predict_bias=P["predict_bias"])
+                                 predict_bias=P["predict_bias"], bias_gain=P["bias_gain"])
 

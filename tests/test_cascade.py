@@ -65,7 +65,7 @@ def fly_paper(n, start, ref, bias=(0.0, 0.0, 0.0), use_integral=True):
 
 
 def fly_ahead(n, start, ref, horizon=1, delay=0, bias=(0.0, 0.0, 0.0), use_integral=True, fresh=False,
-              predict_bias="zero"):
+              predict_bias="observer"):
     """The cascade in a host that exchanges at communication points: in the step [t_k, t_(k+1))
     it is given the outputs at t_k (the measured state ``delay`` samples older) and returns the
     command for t_(k+1), which the plant applies from there. ``fresh``: a sequential host that
@@ -148,24 +148,29 @@ def test_horizon_zero_in_a_host_that_gives_the_state_at_the_next_point():
     assert ahead == paper
 
 
-def test_a_constant_bias_is_rejected_only_when_the_prediction_takes_the_integrals_estimate():
+def test_a_constant_bias_is_rejected_when_the_prediction_estimates_it():
     """Remark 2: a constant bias below eps2 k_min is rejected by the paper's loop. The nominal
     prediction (b = 0) mispredicts by b h^2/2 and b h every step and the loop settles away from
-    p_d; predicting with the bias the integral action cancels, s(k_eta eta, eps2 k_min), it
-    settles on p_d as the paper's loop does."""
+    p_d; with the bias its prediction errors show (the observer, the default) or the one the
+    integral action cancels, s(k_eta eta, eps2 k_min), it settles on p_d as the paper's loop
+    does, the observer's flight close to the paper's all along."""
     rng = random.Random(3)
     start = _random_start(rng)
     bias = (0.25, -0.2, 0.15)
     n = 6000
     final = {}
-    for name, kw in (("paper", None), ("zero", "zero"), ("integral", "integral")):
+    paths = {}
+    for name, kw in (("paper", None), ("zero", "zero"), ("integral", "integral"), ("observer", "observer")):
         ref = ReferenceGenerator(kind="hover", p0=(0.0, 0.0, -1.0))
         path = fly_paper(n, start, ref, bias) if kw is None else fly_ahead(n, start, ref, bias=bias,
                                                                             predict_bias=kw)
         final[name] = math.dist(path[-1][0], (0.0, 0.0, -1.0))
+        paths[name] = path
     assert final["paper"] < 1e-5
-    assert final["integral"] < 1e-5
+    assert final["integral"] < 1e-5 and final["observer"] < 1e-5
     assert final["zero"] > 1e-3
+    apart = max(math.dist(a[0], b[0]) for a, b in zip(paths["observer"], paths["paper"]))
+    assert apart < 1e-3, apart
 
 
 def test_the_preview_is_the_taylor_series_exact_for_polynomials():
@@ -245,7 +250,8 @@ def test_the_state_restores_the_flight_exactly():
 
 @pytest.mark.parametrize("name, value", [("horizon", -1), ("horizon", MAX_HORIZON + 1), ("horizon", 1.5),
                                          ("preview", -1), ("preview", MAX_HORIZON + 1),
-                                         ("predict_bias", "measured")])
+                                         ("predict_bias", "measured"), ("bias_gain", 0.0),
+                                         ("bias_gain", 1.5), ("bias_gain", float("nan"))])
 def test_bad_horizons_are_refused_naming_the_parameter(name, value):
     with pytest.raises(ParameterError) as e:
         PredictiveCascade(*_laws(), QuadrotorPlant(ground=False), **{name: value})

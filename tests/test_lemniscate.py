@@ -134,6 +134,7 @@ def _extending(tmp_path, text: str):
     ("controller", "horizon = -1", "'horizon'"),
     ("controller", "preview = 9", "'preview'"),
     ("controller", "predict_bias = 'measured'", "'predict_bias'"),
+    ("controller", "bias_gain = 0.0", "'bias_gain'"),
     ("sequencer", "lead = -1", "'lead'"),
 ])
 def test_physically_invalid_parameters_are_refused_by_name(tmp_path, fmu, parameters, name):
