@@ -63,6 +63,10 @@ def ideal_scenario(sc, scenarios_dir: Path):
     ours = sc.variants.get("ours")
     if ours is not None:           # the ours variant's own changes (none in the shipped files)
         fmus = {k: v for k, v in ours.fmus.items() if k in system.fmus}
+    # the flight sequence at its own points: the scenario's lead = 1 is for QuadController
+    for key, spec in system.fmus.items():
+        if spec.fmu == "QuadSequencer":
+            fmus[key] = {"parameters": {"lead": 0}, "files": frozenset()}
     variant = VariantSpec(name="ideal", label="the paper's loop", description=name, fmus=fmus, system=system)
     return dataclasses.replace(sc, variants={"ideal": variant}, criteria=[], comparisons=[], claims=[],
                                metrics={}, plots=[], summary_metrics=None,
