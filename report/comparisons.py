@@ -48,7 +48,7 @@ HEADINGS = {
 LAWS = """\
 | variant | FMU | law u_sl = R u_sat (inertial), per axis i where indexed | bounds |
 |---|---|---|---|
-| ours | QuadPositionController | (45): -s(k_p e_p + k_v x_v, ε1 k_min) - s(k_η η_s, ε2 k_min), η_s by the modular integrator (46); s is the normed saturation (44) | ‖u_sl‖ ≤ (ε1 + ε2) k_min = k_min |
+| ours | QuadController (its position law) | (45): -s(k_p e_p + k_v x_v, ε1 k_min) - s(k_η η_s, ε2 k_min), η_s by the modular integrator (46); s is the normed saturation (44) | ‖u_sl‖ ≤ (ε1 + ε2) k_min = k_min |
 | nested ([39]) | QuadPositionNested | -σ(k_v x_v,i + σ(k_p e_p,i, k_1/2), k_1), no integral | per axis k_1 = ε1 k_min/√3, inner k_1/2 |
 | componentwise ([40]) | QuadPositionComponentwise | -σ(k_p e_p,i + k_v x_v,i, k_1), no integral | per axis k_1 = ε1 k_min/√3 |
 | componentwise robust ([14]) | QuadPositionComponentwiseRobust | -σ(k_p e_p,i + k_v x_v,i, k_1) - σ(k_η η_i, k_2), η̇ = k_p e_p + k_v x_v ((10), w1 = k_p, w2 = k_v) | per axis k_1 = ε1 k_min/√3, k_2 = ε2 k_min/√3, so ‖u_sl‖ ≤ k_min |
@@ -60,6 +60,9 @@ the same gains k_p, k_v, k_η ((A18) from q1, q2, q3 of Table 1) and the same th
 extraction (32)-(39), so they share the linear region -(k_p e_p + k_v x_v) [- k_η η] and differ
 only in how they saturate. In the step scenarios the integral action of our law is off for every
 variant, as in the paper's comparison with [40]; the nested and componentwise laws have none.
+Our law flies in QuadController, which computes its command one step ahead, as the shipped
+scenarios do; each baseline flies as a position-controller FMU with our attitude controller
+after it (base/split.toml), the paper's loop under Gauss-Seidel.
 """
 
 
@@ -357,7 +360,7 @@ def _bias_rationale(sc, result, facts) -> list[str]:
         i_mid = int(np.searchsorted(t, sc.start_time + 0.5 * (sc.stop_time - sc.start_time)))
         i_back = int(np.searchsorted(t, sc.stop_time - 20.0))
         label = sc.variants[name].label
-        if fmu == "QuadPositionController":
+        if fmu in ("QuadPositionController", "QuadController"):      # our law
             eta = np.sqrt(sum(run.signal(f"controller.eta_{a}") ** 2 for a in "xyz")) * facts["k_eta"]
             wound = np.flatnonzero(eta > facts["eps2_kmin"])
             if not wound.size:
