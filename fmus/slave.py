@@ -64,9 +64,11 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variabil
 from pythonfmu.variables import Boolean, Integer, Real, String
 
 from quadfmu import __version__
+from quadfmu.fmus import fastpath
 from quadfmu.plant.validation import ParameterError
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+_INF = math.inf
 _CAST = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 #: the start values of a configured copy of an FMU, under its resources/ (see
 #: QuadfmuSlave._packaged_start_values)
@@ -111,6 +113,7 @@ class QuadfmuSlave(Fmi2Slave):
         vrs = self._real_in_vrs
         self._real_inputs = (itemgetter(*vrs) if len(vrs) > 1 else (lambda store, i=vrs[0]: (store[i],))
                              if vrs else None)
+        self._rejected = [None]      # outputs _publish did not write (one was not finite)
         self._publish = self._output_writer()
         self._call = None            # the model's compute or step, bound to the inputs by name
         self.model = None
@@ -123,6 +126,7 @@ class QuadfmuSlave(Fmi2Slave):
         self._stale = self._lazy
         self._fresh = False
         self._start_error = self._packaged_start_values()
+        fastpath.announce(self)
 
     # -- declaration -----------------------------------------------------
     def _declare(self, port, causality, variability, initial):
@@ -181,16 +185,19 @@ class QuadfmuSlave(Fmi2Slave):
 
     def _output_writer(self):
         """A function that writes the outputs, read by name from an object (what compute
-        returns, or the model), into the value store in one slice. It is generated from
-        the output table once, so that the 100 Hz path runs no Python loop over the ports."""
+        returns, or the model), into the value store in one slice, when they are all
+        finite; otherwise the store keeps the last outputs and ``_rejected[0]`` holds the
+        new ones (for the refusal's message). It is generated from the output table once,
+        so that the 100 Hz path runs no Python loop over the ports and copies nothing."""
         if not self.OUTPUTS:
             return lambda obj: None
         for port in self.OUTPUTS:
             if not port.name.isidentifier():
                 raise ValueError(f"output port name {port.name!r} is not an identifier")
         fields = ", ".join(f"*o.{p.name}" if p.size else f"o.{p.name}" for p in self.OUTPUTS)
-        source = f"def publish(o):\n    store[{self._out0}:] = ({fields},)\n"
-        scope = {"store": self._values}
+        source = (f"def publish(o):\n    x = ({fields},)\n    if isfinite(sum(x)):\n"
+                  f"        store[{self._out0}:] = x\n    else:\n        rejected[0] = x\n")
+        scope = {"store": self._values, "isfinite": math.isfinite, "rejected": self._rejected}
         exec(compile(source, f"<{type(self).__name__} outputs>", "exec"), scope)
         return scope["publish"]
 
@@ -366,6 +373,26 @@ class QuadfmuSlave(Fmi2Slave):
     def set_string(self, vrs, values):
         self._set(vrs, values, "String")
 
+    # -- gets and sets served in C by quadfmu's loader (quadfmu.fmus.fastpath) --
+    def _fmi2_fast_path(self):
+        """What the loader needs to serve fmi2Get/Set of Real, Integer and Boolean values in C:
+        ``(values, types, fixed, out0, on_set, ready)`` (see :mod:`quadfmu.fmus.fastpath`), or
+        None when this class overrides a get or set method."""
+        if not fastpath.serves_in_c(type(self), QuadfmuSlave):
+            return None
+        types = b"".join(fastpath.TYPE_CODES[t] for t in self._types)
+        fixed = bytes(i in self._fixed_vrs for i in range(len(self._values)))
+        return self._values, types, fixed, self._out0, self._fmi2_values_set, self._fmi2_ready
+
+    def _fmi2_values_set(self):
+        """The loader served sets in C since it last called Python: what a set marks."""
+        self._stale = self._lazy
+
+    def _fmi2_ready(self) -> bool:
+        """Whether a get or set is now a plain read or write of the values: after
+        initialization mode (before it, a controller's outputs follow its inputs)."""
+        return self._initialized
+
     # -- helpers for subclasses ------------------------------------------
     def value(self, name):
         """The value of the FMI variable ``name``."""
@@ -432,32 +459,42 @@ class QuadfmuSlave(Fmi2Slave):
                 return self.vars[i].name, store[i]
         return None
 
+    def _rejected_output(self):
+        """After a step or compute whose outputs ``_publish`` did not write: the name of the
+        first one that is not finite (the store keeps the last outputs), or None when
+        they are all finite and only their sum overflowed (they are written then)."""
+        x, self._rejected[0] = self._rejected[0], None
+        for k, value in enumerate(x):
+            if not math.isfinite(value):
+                return self.vars[self._out0 + k].name
+        self._values[self._out0:] = x
+        return None
+
     def _refresh(self, t):
         """Compute the outputs for the present inputs; False (outputs unchanged, logged
         when ``t`` is a doStep time) when an input is not finite or the model fails."""
-        store = self._values
-        bad = self._nonfinite_input()
-        if bad is not None:
-            if t is not None:
-                self.log(f"{self.instance_name}: input '{bad[0]}' is {bad[1]} at t = {t:.6g} s; "
-                         "step refused", Fmi2Status.error)
-            return False
-        saved = store[self._out0:]
+        take = self._real_inputs
+        if take is not None and not math.isfinite(sum(take(self._values))):
+            bad = self._nonfinite_input()
+            if bad is not None:
+                if t is not None:
+                    self.log(f"{self.instance_name}: input '{bad[0]}' is {bad[1]} at t = {t:.6g} s; "
+                             "step refused", Fmi2Status.error)
+                return False
         try:
             self.compute()
         except Exception:
-            store[self._out0:] = saved
+            self._rejected[0] = None
             when = f"at t = {t:.6g} s " if t is not None else ""
             self.log(f"{self.instance_name}: computing the outputs {when}failed: "
                      f"{traceback.format_exc(limit=3)}", Fmi2Status.error)
             return False
-        if not math.isfinite(sum(store[self._out0:])):
-            bad = next(self.vars[i].name for i in range(self._out0, len(store))
-                       if not math.isfinite(store[i]))
-            store[self._out0:] = saved
-            when = f" at t = {t:.6g} s; step refused" if t is not None else ""
-            self.log(f"{self.instance_name}: output '{bad}' became non-finite{when}", Fmi2Status.error)
-            return False
+        if self._rejected[0] is not None:
+            bad = self._rejected_output()
+            if bad is not None:
+                when = f" at t = {t:.6g} s; step refused" if t is not None else ""
+                self.log(f"{self.instance_name}: output '{bad}' became non-finite{when}", Fmi2Status.error)
+                return False
         self._stale = False
         self._fresh = True
         return True
@@ -507,56 +544,57 @@ class QuadfmuSlave(Fmi2Slave):
             self.error = message
 
     def do_step(self, current_time, step_size):
-        if self.error is not None:
-            self.log(self.error, Fmi2Status.error)
-            return False
-        if self.model is None:
-            self.log(f"{self.instance_name}: doStep called before initialization", Fmi2Status.error)
-            return False
-        if not (math.isfinite(step_size) and step_size > 0.0):
-            self.log(f"{self.instance_name}: step size must be positive, got {step_size}", Fmi2Status.error)
-            return False
+        # the 100 Hz path: the checks a step needs (the instance may step, the step size, the
+        # inputs and outputs finite), the model's call and the outputs' one write
+        if self.error is not None or self.model is None or not 0.0 < step_size < _INF:
+            return self._cannot_step(step_size)
         if self._lazy:
-            return self._step_feedthrough(float(current_time), float(step_size))
-        store = self._values
-        bad = self._nonfinite_input()
-        if bad is not None:
-            self.log(f"{self.instance_name}: input '{bad[0]}' is {bad[1]} at "
-                     f"t = {current_time:.6g} s; step refused", Fmi2Status.error)
-            return False
-        saved = store[self._out0:]
+            # a controller: the command for the inputs at t (computed now unless a get
+            # already did for these inputs and this state), then the sample committed
+            t, h = float(current_time), float(step_size)
+            if (self._stale or not self._fresh) and not self._refresh(t):
+                return False
+            try:
+                self.commit(h)
+            except Exception:
+                self.log(f"{self.instance_name}: doStep at t = {t:.6g} s failed: "
+                         f"{traceback.format_exc(limit=3)}", Fmi2Status.error)
+                return False
+            self._fresh = False
+            self.time = t + h
+            return True
+        take = self._real_inputs
+        if take is not None and not math.isfinite(sum(take(self._values))):
+            bad = self._nonfinite_input()
+            if bad is not None:
+                self.log(f"{self.instance_name}: input '{bad[0]}' is {bad[1]} at "
+                         f"t = {current_time:.6g} s; step refused", Fmi2Status.error)
+                return False
         try:
             self.step(float(current_time), float(step_size))
         except Exception:
-            store[self._out0:] = saved
+            self._rejected[0] = None
             self.log(f"{self.instance_name}: doStep at t = {current_time:.6g} s failed: "
                      f"{traceback.format_exc(limit=3)}", Fmi2Status.error)
             return False
-        if not math.isfinite(sum(store[self._out0:])):
-            for i in range(self._out0, len(store)):
-                if not math.isfinite(store[i]):
-                    bad = self.vars[i].name
-                    store[self._out0:] = saved
-                    self.log(f"{self.instance_name}: output '{bad}' became non-finite at t = "
-                             f"{current_time:.6g} s; step refused", Fmi2Status.error)
-                    return False
+        if self._rejected[0] is not None:
+            bad = self._rejected_output()
+            if bad is not None:
+                self.log(f"{self.instance_name}: output '{bad}' became non-finite at t = "
+                         f"{current_time:.6g} s; step refused", Fmi2Status.error)
+                return False
         self.time = current_time + step_size
         return True
 
-    def _step_feedthrough(self, t, h):
-        """Apply the command for the inputs at t (computed now unless a get already did
-        for these inputs and this state) and commit the sample."""
-        if (self._stale or not self._fresh) and not self._refresh(t):
-            return False
-        try:
-            self.commit(h)
-        except Exception:
-            self.log(f"{self.instance_name}: doStep at t = {t:.6g} s failed: "
-                     f"{traceback.format_exc(limit=3)}", Fmi2Status.error)
-            return False
-        self._fresh = False
-        self.time = t + h
-        return True
+    def _cannot_step(self, step_size):
+        """Refuse a doStep of an instance that may not step, or with a bad step size."""
+        if self.error is not None:
+            self.log(self.error, Fmi2Status.error)
+        elif self.model is None:
+            self.log(f"{self.instance_name}: doStep called before initialization", Fmi2Status.error)
+        else:
+            self.log(f"{self.instance_name}: step size must be positive, got {step_size}", Fmi2Status.error)
+        return False
 
     # -- FMU state ---------------------------------------------------------
     def _get_fmu_state(self):
