@@ -44,6 +44,7 @@
 #include <gnu/libc-version.h>
 #include <errno.h>
 #include <limits.h>
+#include <math.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -51,6 +52,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/types.h>
 
 /* ------------------------------------------------------------ FMI 2.0 types (ABI) */
 
@@ -106,6 +108,9 @@ static pthread_mutex_t load_lock = PTHREAD_MUTEX_INITIALIZER;
 
 /* 1 while the loader has set PYTHONHOME (which the host had not) for the interpreter's start-up */
 static int home_set = 0;
+
+/* 1 from the exit handler on: the interpreter is being finalized */
+static volatile int python_gone = 0;
 
 /* 1 once the bundled runtime failed to start: a half-started interpreter is not tried again */
 static int runtime_failed = 0;
@@ -233,6 +238,7 @@ static void restore_home(void) {
 }
 
 static void at_exit(void) {
+    python_gone = 1;                 /* no thread's kept thread state is touched from here on */
     if (finalize_python) finalize_python();
 }
 
@@ -483,6 +489,373 @@ static int ensure_loaded(void) {
     return 1;
 }
 
+/* ------------------------------------------------------------ Python, called from C
+ *
+ * The loader is compiled without Python's headers, for any CPython >= 3.10: the functions
+ * of the stable ABI it calls are looked up with dlsym once a libpython is in the process.
+ * Objects are opaque pointers; references are counted with Py_IncRef / Py_DecRef. */
+
+typedef struct PyObj PyObject;
+typedef struct PyTState PyThreadState;
+enum { GIL_LOCKED, GIL_UNLOCKED };            /* PyGILState_STATE */
+
+#define PY_FUNCTIONS(X)                                                                        \
+    X(int, Py_IsInitialized, (void))                                                           \
+    X(int, PyGILState_Ensure, (void))                                                          \
+    X(void, PyGILState_Release, (int))                                                         \
+    X(PyThreadState *, PyGILState_GetThisThreadState, (void))                                  \
+    X(PyThreadState *, PyEval_SaveThread, (void))                                              \
+    X(void, PyEval_RestoreThread, (PyThreadState *))                                           \
+    X(PyObject *, PySys_GetObject, (const char *))                                             \
+    X(PyObject *, PyDict_GetItem, (PyObject *, PyObject *))                                    \
+    X(int, PyDict_DelItem, (PyObject *, PyObject *))                                           \
+    X(PyObject *, PyLong_FromUnsignedLong, (unsigned long))                                    \
+    X(PyObject *, PyLong_FromLong, (long))                                                     \
+    X(long, PyLong_AsLong, (PyObject *))                                                       \
+    X(PyObject *, PyBool_FromLong, (long))                                                     \
+    X(PyObject *, PyFloat_FromDouble, (double))                                                \
+    X(double, PyFloat_AsDouble, (PyObject *))                                                  \
+    X(int, PyObject_IsTrue, (PyObject *))                                                      \
+    X(PyObject *, PyObject_GetAttrString, (PyObject *, const char *))                          \
+    X(PyObject *, PyObject_CallNoArgs, (PyObject *))                                           \
+    X(PyObject *, PyObject_CallObject, (PyObject *, PyObject *))                               \
+    X(PyObject *, PyTuple_New, (ssize_t))                                                      \
+    X(int, PyTuple_SetItem, (PyObject *, ssize_t, PyObject *))                                 \
+    X(PyObject *, PyTuple_GetItem, (PyObject *, ssize_t))                                      \
+    X(ssize_t, PyTuple_Size, (PyObject *))                                                     \
+    X(ssize_t, PyList_Size, (PyObject *))                                                      \
+    X(PyObject *, PyList_GetItem, (PyObject *, ssize_t))                                       \
+    X(int, PyList_SetItem, (PyObject *, ssize_t, PyObject *))                                  \
+    X(int, PyList_SetSlice, (PyObject *, ssize_t, ssize_t, PyObject *))                        \
+    X(ssize_t, PyBytes_Size, (PyObject *))                                                     \
+    X(char *, PyBytes_AsString, (PyObject *))                                                  \
+    X(PyObject *, PyUnicode_AsUTF8String, (PyObject *))                                        \
+    X(PyObject *, PyObject_Repr, (PyObject *))                                                 \
+    X(PyObject *, PyErr_Occurred, (void))                                                      \
+    X(void, PyErr_Fetch, (PyObject **, PyObject **, PyObject **))                              \
+    X(void, PyErr_Clear, (void))                                                               \
+    X(void, Py_IncRef, (PyObject *))                                                           \
+    X(void, Py_DecRef, (PyObject *))
+
+#define AS_POINTER(ret, name, args) ret(*name) args;
+static struct {
+    int ok;                        /* 1: every function was found */
+    PY_FUNCTIONS(AS_POINTER)
+} py;
+
+static void resolve_python(void) {
+    if (py.ok) return;
+    int all = 1;
+#define RESOLVE(ret, name, args) \
+    if (!(*(void **)&py.name = dlsym(RTLD_DEFAULT, #name))) all = 0;
+    PY_FUNCTIONS(RESOLVE)
+#undef RESOLVE
+    py.ok = all;
+}
+
+static int python_running(void) { return py.ok && !python_gone && py.Py_IsInitialized(); }
+
+/* ------------------------------------------------------------ one thread state per host thread
+ *
+ * pythonfmu takes the GIL with PyGILState_Ensure on every call. On a host thread that
+ * Python has never seen, that builds a new thread state (with its frame stack: an mmap)
+ * and PyGILState_Release deletes it again, call after call. The loader makes one the first
+ * time such a thread calls, counted once more so that it outlives each call, and keeps it
+ * until the thread ends (a pthread key's destructor) or, on the thread that frees this
+ * FMU's last instance, until then. A thread that has a thread state already (a Python
+ * thread, the one that started a bundled runtime, or one kept by another FMU's loader)
+ * uses that one. */
+
+static pthread_key_t kept_key;
+static pthread_once_t kept_once = PTHREAD_ONCE_INIT;
+
+static void drop_thread_state(void *p) {
+    PyThreadState *t = (PyThreadState *)p;
+    if (!t || !python_running() || py.PyGILState_GetThisThreadState() != t) return;
+    py.PyEval_RestoreThread(t);
+    py.PyGILState_Release(GIL_UNLOCKED);      /* its last count: cleared, deleted, the GIL released */
+}
+
+static void make_key(void) { pthread_key_create(&kept_key, drop_thread_state); }
+
+static void keep_thread_state(void) {
+    if (py.PyGILState_GetThisThreadState()) return;
+    pthread_once(&kept_once, make_key);
+    py.PyGILState_Ensure();                    /* a new thread state, counted once, the GIL taken */
+    pthread_setspecific(kept_key, py.PyEval_SaveThread());   /* the GIL released, the count kept */
+}
+
+/* the GIL, on this host thread's kept thread state */
+static int py_enter(void) {
+    keep_thread_state();
+    return py.PyGILState_Ensure();
+}
+
+static void py_leave(int g) { py.PyGILState_Release(g); }
+
+static void drop_this_threads_state(void) {
+    pthread_once(&kept_once, make_key);
+    PyThreadState *t = (PyThreadState *)pthread_getspecific(kept_key);
+    if (!t) return;
+    pthread_setspecific(kept_key, NULL);
+    drop_thread_state(t);
+}
+
+/* ------------------------------------------------------------ the instance
+ *
+ * What the host holds is the loader's instance, which holds pythonfmu's. For a slave that
+ * announces itself (quadfmu's slaves: quadfmu/fmus/fastpath.py describes the protocol)
+ * the loader keeps a C copy of the slave's values, serves fmi2Get/Set of Real, Integer
+ * and Boolean values from it once initialization is over, calls the slave's do_step
+ * itself and answers the status queries from what that gave; everything else, and every
+ * call of any other slave, goes to pythonfmu. */
+
+#define REGISTRY "_quadfmu_fmi2_slaves"
+
+typedef struct {
+    fmi2Component inner;                /* pythonfmu's */
+    char *name;
+    fmi2CallbackFunctions cb;
+    int has_cb;
+    int logging;                        /* what pythonfmu's logger passes on */
+    size_t n_categories;
+    char **categories;
+    /* the slave's values in C (slave NULL: every call goes to pythonfmu) */
+    PyObject *slave, *values, *queue, *do_step, *on_set, *ready_fn;
+    int n, out0;
+    int ready;                          /* gets and sets are served here */
+    int set_here;                       /* sets were served here since Python was last called */
+    char *type;                         /* 'R', 'I', 'B' or 'S' per value reference */
+    unsigned char *fixed, *is_dirty;
+    double *real;
+    int *integer;                       /* Integer and Boolean values */
+    fmi2ValueReference *dirty;          /* value references set here, not yet in the slave's list */
+    int n_dirty;
+    double last_time;                   /* fmi2LastSuccessfulTime */
+    int terminate;                      /* fmi2Terminated */
+} Instance;
+
+static int live = 0;                    /* instances of this FMU not yet freed */
+
+static void emit(Instance *I, fmi2Status status, const char *category, const char *message) {
+    /* what pythonfmu's logger does: with logging on, a message whose category is among the
+       ones set by fmi2SetDebugLogging (all, if none was) */
+    if (!I->logging || !I->has_cb || !I->cb.logger) return;
+    if (I->n_categories) {
+        size_t k = 0;
+        while (k < I->n_categories && strcmp(I->categories[k], category)) k++;
+        if (k == I->n_categories) return;
+    }
+    I->cb.logger(I->cb.componentEnvironment, I->name, status, category[0] ? category : NULL, message);
+}
+
+static void set_categories(Instance *I, size_t n, const fmi2String categories[]) {
+    for (size_t k = 0; k < I->n_categories; k++) free(I->categories[k]);
+    free(I->categories);
+    I->categories = NULL;
+    I->n_categories = 0;
+    if (!n || !categories) return;
+    I->categories = (char **)calloc(n, sizeof(char *));
+    if (!I->categories) return;
+    for (size_t k = 0; k < n; k++) I->categories[I->n_categories++] = strdup(categories[k] ? categories[k] : "");
+}
+
+/* a Python string attribute as UTF-8 into out; "" when absent or not text */
+static void attr_text(PyObject *o, const char *name, char *out, size_t n) {
+    out[0] = 0;
+    PyObject *a = py.PyObject_GetAttrString(o, name);
+    PyObject *b = a ? py.PyUnicode_AsUTF8String(a) : NULL;
+    const char *s = b ? py.PyBytes_AsString(b) : NULL;
+    if (s) fmt(out, n, "%s", s);
+    if (b) py.Py_DecRef(b);
+    if (a) py.Py_DecRef(a);
+    if (py.PyErr_Occurred()) py.PyErr_Clear();
+}
+
+/* the slave's log queue to the host's logger, as pythonfmu passes it on (GIL held) */
+static void drain(Instance *I) {
+    ssize_t n = py.PyList_Size(I->queue);
+    if (n <= 0) {
+        if (n < 0) py.PyErr_Clear();
+        return;
+    }
+    enum { MESSAGE_MAX = 65536 };
+    char *message = (char *)malloc(MESSAGE_MAX), category[256];
+    if (!message) return;
+    for (ssize_t i = 0; i < n; i++) {
+        PyObject *m = py.PyList_GetItem(I->queue, i);
+        if (!m) break;
+        PyObject *s = py.PyObject_GetAttrString(m, "status");
+        long status = s ? py.PyLong_AsLong(s) : (long)fmi2Error;
+        if (s) py.Py_DecRef(s);
+        attr_text(m, "category", category, sizeof category);
+        attr_text(m, "msg", message, MESSAGE_MAX);
+        emit(I, (fmi2Status)status, category, message);
+    }
+    free(message);
+    py.PyList_SetSlice(I->queue, 0, n, NULL);
+    if (py.PyErr_Occurred()) py.PyErr_Clear();
+}
+
+static void release_slave(Instance *I) {
+    PyObject **refs[] = {&I->slave, &I->values, &I->queue, &I->do_step, &I->on_set, &I->ready_fn};
+    for (size_t k = 0; k < sizeof refs / sizeof refs[0]; k++) {
+        if (*refs[k]) py.Py_DecRef(*refs[k]);
+        *refs[k] = NULL;
+    }
+    free(I->type);
+    free(I->fixed);
+    free(I->is_dirty);
+    free(I->real);
+    free(I->integer);
+    free(I->dirty);
+    I->type = NULL;
+    I->fixed = I->is_dirty = NULL;
+    I->real = NULL;
+    I->integer = NULL;
+    I->dirty = NULL;
+    I->n = I->n_dirty = I->ready = I->set_here = 0;
+}
+
+/* the values of the slave's list from value reference `from` on, into the C copy (GIL held);
+   0 when one does not convert (gets and sets then go to the slave) */
+static int pull(Instance *I, int from) {
+    if (py.PyList_Size(I->values) != I->n) {
+        py.PyErr_Clear();
+        return 0;
+    }
+    for (int vr = from; vr < I->n; vr++) {
+        char t = I->type[vr];
+        if (t == 'S') continue;
+        PyObject *x = py.PyList_GetItem(I->values, vr);
+        if (!x) return py.PyErr_Clear(), 0;
+        if (t == 'R') {
+            double d = py.PyFloat_AsDouble(x);
+            if (d == -1.0 && py.PyErr_Occurred()) return py.PyErr_Clear(), 0;
+            I->real[vr] = d;
+        } else if (t == 'I') {
+            long l = py.PyLong_AsLong(x);
+            if (l == -1 && py.PyErr_Occurred()) return py.PyErr_Clear(), 0;
+            I->integer[vr] = (int)l;
+        } else {
+            int b = py.PyObject_IsTrue(x);
+            if (b < 0) return py.PyErr_Clear(), 0;
+            I->integer[vr] = b;
+        }
+    }
+    return 1;
+}
+
+/* the values set here into the slave's list, and the slave told (GIL held) */
+static void push(Instance *I) {
+    for (int k = 0; k < I->n_dirty; k++) {
+        fmi2ValueReference vr = I->dirty[k];
+        char t = I->type[vr];
+        PyObject *x = t == 'R' ? py.PyFloat_FromDouble(I->real[vr])
+                    : t == 'I' ? py.PyLong_FromLong(I->integer[vr]) : py.PyBool_FromLong(I->integer[vr]);
+        if (!x || py.PyList_SetItem(I->values, (ssize_t)vr, x) != 0) py.PyErr_Clear();
+        I->is_dirty[vr] = 0;
+    }
+    I->n_dirty = 0;
+    if (I->set_here) {
+        I->set_here = 0;
+        PyObject *r = py.PyObject_CallNoArgs(I->on_set);
+        if (r) py.Py_DecRef(r);
+        else py.PyErr_Clear();
+    }
+}
+
+/* after a call into the slave: every value, and whether gets and sets are served here */
+static void resync(Instance *I) {
+    if (!I->slave) return;
+    PyObject *r = py.PyObject_CallNoArgs(I->ready_fn);
+    int ready = r ? py.PyObject_IsTrue(r) : 0;
+    if (r) py.Py_DecRef(r);
+    if (py.PyErr_Occurred()) py.PyErr_Clear();
+    I->ready = ready == 1 && pull(I, 0);
+}
+
+/* take the slave pythonfmu has just built on this thread, if it announced itself (GIL held) */
+static void attach(Instance *I) {
+    PyObject *registry = py.PySys_GetObject(REGISTRY);             /* borrowed */
+    PyObject *key = py.PyLong_FromUnsignedLong((unsigned long)pthread_self());
+    PyObject *ref = registry && key ? py.PyDict_GetItem(registry, key) : NULL;   /* borrowed */
+    PyObject *slave = ref ? py.PyObject_CallNoArgs(ref) : NULL;
+    if (ref) py.PyDict_DelItem(registry, key);
+    if (key) py.Py_DecRef(key);
+    PyObject *layout = NULL, *method = slave ? py.PyObject_GetAttrString(slave, "_fmi2_fast_path") : NULL;
+    if (method) {
+        layout = py.PyObject_CallNoArgs(method);
+        py.Py_DecRef(method);
+    }
+    if (layout && py.PyTuple_Size(layout) == 6) {
+        PyObject *values = py.PyTuple_GetItem(layout, 0), *types = py.PyTuple_GetItem(layout, 1),
+                 *fixed = py.PyTuple_GetItem(layout, 2), *out0 = py.PyTuple_GetItem(layout, 3);
+        ssize_t n = py.PyList_Size(values);
+        long first = py.PyLong_AsLong(out0);
+        if (n >= 0 && n < 1000000 && py.PyBytes_Size(types) == n && py.PyBytes_Size(fixed) == n &&
+            first >= 0 && first <= n) {
+            I->n = (int)n;
+            I->out0 = (int)first;
+            size_t m = n ? (size_t)n : 1;
+            I->type = (char *)malloc(m);
+            I->fixed = (unsigned char *)malloc(m);
+            I->is_dirty = (unsigned char *)calloc(m, 1);
+            I->real = (double *)calloc(m, sizeof(double));
+            I->integer = (int *)calloc(m, sizeof(int));
+            I->dirty = (fmi2ValueReference *)malloc(m * sizeof(fmi2ValueReference));
+            I->slave = slave;
+            slave = NULL;
+            I->values = values;
+            I->on_set = py.PyTuple_GetItem(layout, 4);
+            I->ready_fn = py.PyTuple_GetItem(layout, 5);
+            py.Py_IncRef(I->values);
+            py.Py_IncRef(I->on_set);
+            py.Py_IncRef(I->ready_fn);
+            I->queue = py.PyObject_GetAttrString(I->slave, "log_queue");
+            I->do_step = py.PyObject_GetAttrString(I->slave, "do_step");
+            if (I->type && I->fixed && I->is_dirty && I->real && I->integer && I->dirty && I->queue &&
+                I->do_step) {
+                memcpy(I->type, py.PyBytes_AsString(types), (size_t)n);
+                memcpy(I->fixed, py.PyBytes_AsString(fixed), (size_t)n);
+            } else {
+                release_slave(I);
+            }
+        }
+    }
+    if (layout) py.Py_DecRef(layout);
+    if (slave) py.Py_DecRef(slave);
+    if (py.PyErr_Occurred()) py.PyErr_Clear();
+    resync(I);
+}
+
+/* before pythonfmu builds a slave on this thread: no announcement left from another one */
+static void forget_announcement(void) {
+    PyObject *registry = py.PySys_GetObject(REGISTRY);
+    if (!registry) return;
+    PyObject *key = py.PyLong_FromUnsignedLong((unsigned long)pthread_self());
+    if (key && py.PyDict_GetItem(registry, key)) py.PyDict_DelItem(registry, key);
+    if (key) py.Py_DecRef(key);
+    if (py.PyErr_Occurred()) py.PyErr_Clear();
+}
+
+/* around a call that goes to pythonfmu */
+static int slow_enter(Instance *I) {
+    if (I->slave) {
+        int g = py_enter();
+        push(I);
+        return g;
+    }
+    if (python_running()) keep_thread_state();
+    return -1;
+}
+
+static void slow_leave(Instance *I, int g) {
+    if (g < 0) return;
+    resync(I);
+    py_leave(g);
+}
+
 /* ------------------------------------------------------------ FMI 2.0 functions */
 
 EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
@@ -496,12 +869,37 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
                                      fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                                      fmi2Boolean visible, fmi2Boolean loggingOn) {
     pthread_mutex_lock(&load_lock);
-    fmi2Component c = NULL;
+    Instance *I = NULL;
     if (ensure_loaded()) {
-        c = ((fmi2InstantiateFn *)table[IDX_fmi2Instantiate])(instanceName, fmuType, fmuGUID,
-                                                               fmuResourceLocation, functions, visible,
-                                                               loggingOn);
+        resolve_python();
+        if (python_running()) {
+            int g = py_enter();
+            forget_announcement();
+            py_leave(g);
+        }
+        fmi2Component c = ((fmi2InstantiateFn *)table[IDX_fmi2Instantiate])(instanceName, fmuType, fmuGUID,
+                                                                             fmuResourceLocation, functions,
+                                                                             visible, loggingOn);
         restore_home();      /* the interpreter has started (or failed to): give the host its environment back */
+        if (c) {
+            I = (Instance *)calloc(1, sizeof *I);
+            if (!I) {
+                ((void (*)(fmi2Component))table[IDX_fmi2FreeInstance])(c);
+            } else {
+                I->inner = c;
+                I->name = strdup(instanceName ? instanceName : "");
+                if (functions) I->cb = *functions, I->has_cb = 1;
+                I->logging = loggingOn != 0;
+                I->last_time = NAN;
+                live++;
+                resolve_python();
+                if (python_running()) {
+                    int g = py_enter();
+                    attach(I);
+                    py_leave(g);
+                }
+            }
+        }
     } else if (functions && functions->logger) {
         /* hosts differ on whether the message is a format string: pass one without '%' */
         for (char *p = load_error; *p; p++)
@@ -512,25 +910,17 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
         fprintf(stderr, "quadfmu loader: %s\n", load_error);
     }
     pthread_mutex_unlock(&load_lock);
-    return c;
+    return I;
 }
-
-#define CALL(type, name, fail, ...)                                                      \
-    do {                                                                                 \
-        type *f_ = (type *)table[IDX_##name];                                            \
-        return f_ ? f_(__VA_ARGS__) : (fail);                                            \
-    } while (0)
 
 typedef fmi2Status StatusC(fmi2Component);
 typedef fmi2Status StatusLog(fmi2Component, fmi2Boolean, size_t, const fmi2String[]);
 typedef fmi2Status StatusSetup(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real);
 typedef fmi2Status GetR(fmi2Component, const fmi2ValueReference[], size_t, fmi2Real[]);
 typedef fmi2Status GetI(fmi2Component, const fmi2ValueReference[], size_t, fmi2Integer[]);
-typedef fmi2Status GetB(fmi2Component, const fmi2ValueReference[], size_t, fmi2Boolean[]);
 typedef fmi2Status GetS(fmi2Component, const fmi2ValueReference[], size_t, fmi2String[]);
 typedef fmi2Status SetR(fmi2Component, const fmi2ValueReference[], size_t, const fmi2Real[]);
 typedef fmi2Status SetI(fmi2Component, const fmi2ValueReference[], size_t, const fmi2Integer[]);
-typedef fmi2Status SetB(fmi2Component, const fmi2ValueReference[], size_t, const fmi2Boolean[]);
 typedef fmi2Status SetS(fmi2Component, const fmi2ValueReference[], size_t, const fmi2String[]);
 typedef fmi2Status StateGet(fmi2Component, fmi2FMUstate *);
 typedef fmi2Status StateSet(fmi2Component, fmi2FMUstate);
@@ -550,95 +940,277 @@ typedef fmi2Status StBool(fmi2Component, const fmi2StatusKind, fmi2Boolean *);
 typedef fmi2Status StStr(fmi2Component, const fmi2StatusKind, fmi2String *);
 typedef void FreeC(fmi2Component);
 
+/* a call that goes to pythonfmu, with the slave's values in step before and after it */
+#define FORWARD(type, name, ...)                                                           \
+    do {                                                                                   \
+        Instance *I_ = (Instance *)c;                                                      \
+        type *f_ = (type *)table[IDX_##name];                                              \
+        if (!I_ || !f_) return fmi2Error;                                                  \
+        int g_ = slow_enter(I_);                                                           \
+        fmi2Status s_ = f_(I_->inner, __VA_ARGS__);                                        \
+        slow_leave(I_, g_);                                                                \
+        return s_;                                                                         \
+    } while (0)
+
+#define FORWARD0(name)                                                                     \
+    do {                                                                                   \
+        Instance *I_ = (Instance *)c;                                                      \
+        StatusC *f_ = (StatusC *)table[IDX_##name];                                        \
+        if (!I_ || !f_) return fmi2Error;                                                  \
+        int g_ = slow_enter(I_);                                                           \
+        fmi2Status s_ = f_(I_->inner);                                                     \
+        slow_leave(I_, g_);                                                                \
+        return s_;                                                                         \
+    } while (0)
+
 EXPORT void fmi2FreeInstance(fmi2Component c) {
+    Instance *I = (Instance *)c;
     FreeC *f = (FreeC *)table[IDX_fmi2FreeInstance];
-    if (f) f(c);
+    if (!I || !f) return;
+    if (I->slave) {
+        int g = py_enter();
+        release_slave(I);
+        py_leave(g);
+    } else if (python_running()) {
+        keep_thread_state();
+    }
+    f(I->inner);
+    set_categories(I, 0, NULL);
+    free(I->name);
+    free(I);
+    pthread_mutex_lock(&load_lock);
+    int last = --live == 0;
+    pthread_mutex_unlock(&load_lock);
+    if (last && python_running()) drop_this_threads_state();
 }
 
 EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String categories[]) {
-    CALL(StatusLog, fmi2SetDebugLogging, fmi2Error, c, on, n, categories);
+    Instance *I = (Instance *)c;
+    if (I) {
+        I->logging = on != 0;
+        set_categories(I, n, categories);
+    }
+    FORWARD(StatusLog, fmi2SetDebugLogging, on, n, categories);
 }
 EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real tol, fmi2Real start,
                                       fmi2Boolean stopDefined, fmi2Real stop) {
-    CALL(StatusSetup, fmi2SetupExperiment, fmi2Error, c, tolDefined, tol, start, stopDefined, stop);
+    FORWARD(StatusSetup, fmi2SetupExperiment, tolDefined, tol, start, stopDefined, stop);
 }
-EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-    CALL(StatusC, fmi2EnterInitializationMode, fmi2Error, c);
+EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) { FORWARD0(fmi2EnterInitializationMode); }
+EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) { FORWARD0(fmi2ExitInitializationMode); }
+EXPORT fmi2Status fmi2Terminate(fmi2Component c) { FORWARD0(fmi2Terminate); }
+
+EXPORT fmi2Status fmi2Reset(fmi2Component c) {
+    Instance *I = (Instance *)c;
+    StatusC *f = (StatusC *)table[IDX_fmi2Reset];
+    if (!I || !f) return fmi2Error;
+    if (!I->slave) {
+        if (python_running()) keep_thread_state();
+        return f(I->inner);
+    }
+    int g = py_enter();
+    push(I);
+    forget_announcement();
+    fmi2Status s = f(I->inner);          /* pythonfmu builds a new slave */
+    release_slave(I);
+    attach(I);
+    py_leave(g);
+    return s;
 }
-EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    CALL(StatusC, fmi2ExitInitializationMode, fmi2Error, c);
+
+/* ---- gets and sets: from the C copy once initialization is over ---- */
+
+static int served_here(const Instance *I, char t, const fmi2ValueReference vr[], size_t n, int set) {
+    if (!I->ready || (n && !vr)) return 0;
+    for (size_t i = 0; i < n; i++)
+        if (vr[i] >= (fmi2ValueReference)I->n || I->type[vr[i]] != t || (set && I->fixed[vr[i]])) return 0;
+    return 1;
 }
-EXPORT fmi2Status fmi2Terminate(fmi2Component c) { CALL(StatusC, fmi2Terminate, fmi2Error, c); }
-EXPORT fmi2Status fmi2Reset(fmi2Component c) { CALL(StatusC, fmi2Reset, fmi2Error, c); }
+
+static void mark_set(Instance *I, fmi2ValueReference vr) {
+    if (!I->is_dirty[vr]) {
+        I->is_dirty[vr] = 1;
+        I->dirty[I->n_dirty++] = vr;
+    }
+}
+
 EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
-    CALL(GetR, fmi2GetReal, fmi2Error, c, vr, n, v);
+    Instance *I = (Instance *)c;
+    if (I && served_here(I, 'R', vr, n, 0) && (v || !n)) {
+        for (size_t i = 0; i < n; i++) v[i] = I->real[vr[i]];
+        return fmi2OK;
+    }
+    FORWARD(GetR, fmi2GetReal, vr, n, v);
 }
 EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
-    CALL(GetI, fmi2GetInteger, fmi2Error, c, vr, n, v);
+    Instance *I = (Instance *)c;
+    if (I && served_here(I, 'I', vr, n, 0) && (v || !n)) {
+        for (size_t i = 0; i < n; i++) v[i] = I->integer[vr[i]];
+        return fmi2OK;
+    }
+    FORWARD(GetI, fmi2GetInteger, vr, n, v);
 }
 EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
-    CALL(GetB, fmi2GetBoolean, fmi2Error, c, vr, n, v);
+    Instance *I = (Instance *)c;
+    if (I && served_here(I, 'B', vr, n, 0) && (v || !n)) {
+        for (size_t i = 0; i < n; i++) v[i] = I->integer[vr[i]];
+        return fmi2OK;
+    }
+    FORWARD(GetI, fmi2GetBoolean, vr, n, v);
 }
 EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
-    CALL(GetS, fmi2GetString, fmi2Error, c, vr, n, v);
+    FORWARD(GetS, fmi2GetString, vr, n, v);
 }
 EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
-    CALL(SetR, fmi2SetReal, fmi2Error, c, vr, n, v);
+    Instance *I = (Instance *)c;
+    if (I && served_here(I, 'R', vr, n, 1) && (v || !n)) {
+        for (size_t i = 0; i < n; i++) {
+            I->real[vr[i]] = v[i];
+            mark_set(I, vr[i]);
+        }
+        I->set_here = 1;
+        return fmi2OK;
+    }
+    FORWARD(SetR, fmi2SetReal, vr, n, v);
 }
 EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                  const fmi2Integer v[]) {
-    CALL(SetI, fmi2SetInteger, fmi2Error, c, vr, n, v);
+    Instance *I = (Instance *)c;
+    if (I && served_here(I, 'I', vr, n, 1) && (v || !n)) {
+        for (size_t i = 0; i < n; i++) {
+            I->integer[vr[i]] = v[i];
+            mark_set(I, vr[i]);
+        }
+        I->set_here = 1;
+        return fmi2OK;
+    }
+    FORWARD(SetI, fmi2SetInteger, vr, n, v);
 }
 EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                  const fmi2Boolean v[]) {
-    CALL(SetB, fmi2SetBoolean, fmi2Error, c, vr, n, v);
+    Instance *I = (Instance *)c;
+    if (I && served_here(I, 'B', vr, n, 1) && (v || !n)) {
+        for (size_t i = 0; i < n; i++) {
+            I->integer[vr[i]] = v[i] != 0;
+            mark_set(I, vr[i]);
+        }
+        I->set_here = 1;
+        return fmi2OK;
+    }
+    FORWARD(SetI, fmi2SetBoolean, vr, n, v);
 }
 EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
-    CALL(SetS, fmi2SetString, fmi2Error, c, vr, n, v);
+    FORWARD(SetS, fmi2SetString, vr, n, v);
 }
-EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { CALL(StateGet, fmi2GetFMUstate, fmi2Error, c, s); }
-EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { CALL(StateSet, fmi2SetFMUstate, fmi2Error, c, s); }
-EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
-    CALL(StateGet, fmi2FreeFMUstate, fmi2Error, c, s);
-}
+
+EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { FORWARD(StateGet, fmi2GetFMUstate, s); }
+EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { FORWARD(StateSet, fmi2SetFMUstate, s); }
+EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { FORWARD(StateGet, fmi2FreeFMUstate, s); }
 EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) {
-    CALL(StateSize, fmi2SerializedFMUstateSize, fmi2Error, c, s, n);
+    FORWARD(StateSize, fmi2SerializedFMUstateSize, s, n);
 }
 EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) {
-    CALL(StateSer, fmi2SerializeFMUstate, fmi2Error, c, s, b, n);
+    FORWARD(StateSer, fmi2SerializeFMUstate, s, b, n);
 }
 EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s) {
-    CALL(StateDeser, fmi2DeSerializeFMUstate, fmi2Error, c, b, n, s);
+    FORWARD(StateDeser, fmi2DeSerializeFMUstate, b, n, s);
 }
 EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vu[], size_t nu,
                                                const fmi2ValueReference vk[], size_t nk, const fmi2Real dk[],
                                                fmi2Real du[]) {
-    CALL(DirDer, fmi2GetDirectionalDerivative, fmi2Error, c, vu, nu, vk, nk, dk, du);
+    FORWARD(DirDer, fmi2GetDirectionalDerivative, vu, nu, vk, nk, dk, du);
 }
 EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                               const fmi2Integer order[], const fmi2Real v[]) {
-    CALL(InDer, fmi2SetRealInputDerivatives, fmi2Error, c, vr, n, order, v);
+    FORWARD(InDer, fmi2SetRealInputDerivatives, vr, n, order, v);
 }
 EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                                const fmi2Integer order[], fmi2Real v[]) {
-    CALL(OutDer, fmi2GetRealOutputDerivatives, fmi2Error, c, vr, n, order, v);
+    FORWARD(OutDer, fmi2GetRealOutputDerivatives, vr, n, order, v);
 }
+
+/* ---- doStep: the slave's do_step called here, its log passed on only when it holds something ---- */
+
 EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
-    CALL(Step, fmi2DoStep, fmi2Error, c, t, h, noSetPrior);
+    Instance *I = (Instance *)c;
+    if (!I) return fmi2Error;
+    if (!I->slave) FORWARD(Step, fmi2DoStep, t, h, noSetPrior);
+    int g = py_enter();
+    push(I);
+    PyObject *args = py.PyTuple_New(2), *r = NULL;
+    if (args) {
+        py.PyTuple_SetItem(args, 0, py.PyFloat_FromDouble(t));
+        py.PyTuple_SetItem(args, 1, py.PyFloat_FromDouble(h));
+        r = py.PyObject_CallObject(I->do_step, args);
+        py.Py_DecRef(args);
+    }
+    if (!r) {
+        /* what pythonfmu reports for an exception in do_step (the slaves catch their own) */
+        PyObject *type = NULL, *value = NULL, *tb = NULL;
+        py.PyErr_Fetch(&type, &value, &tb);
+        char text[4096] = "unknown error";
+        PyObject *repr = value ? py.PyObject_Repr(value) : NULL;
+        PyObject *utf8 = repr ? py.PyUnicode_AsUTF8String(repr) : NULL;
+        const char *s = utf8 ? py.PyBytes_AsString(utf8) : NULL;
+        if (s) fmt(text, sizeof text, "%s", s);
+        PyObject *drop[] = {utf8, repr, type, value, tb};
+        for (size_t k = 0; k < 5; k++)
+            if (drop[k]) py.Py_DecRef(drop[k]);
+        py.PyErr_Clear();
+        drain(I);
+        char message[4200];
+        fmt(message, sizeof message, "Fatal py exception encountered: [doStep] PyObject_CallMethod\n%s", text);
+        emit(I, fmi2Fatal, "", message);
+        py_leave(g);
+        return fmi2Fatal;
+    }
+    int ok = py.PyObject_IsTrue(r) != 0;
+    py.Py_DecRef(r);
+    drain(I);
+    if (I->ready && !pull(I, I->out0)) I->ready = 0;
+    if (py.PyErr_Occurred()) py.PyErr_Clear();
+    py_leave(g);
+    (void)noSetPrior;
+    if (ok) {
+        I->last_time = t + h;
+        return fmi2OK;
+    }
+    I->last_time = t;
+    I->terminate = 1;
+    return fmi2Discard;
 }
-EXPORT fmi2Status fmi2CancelStep(fmi2Component c) { CALL(StatusC, fmi2CancelStep, fmi2Error, c); }
+
+EXPORT fmi2Status fmi2CancelStep(fmi2Component c) { FORWARD0(fmi2CancelStep); }
 EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *v) {
-    CALL(StStatus, fmi2GetStatus, fmi2Error, c, s, v);
+    FORWARD(StStatus, fmi2GetStatus, s, v);
 }
 EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *v) {
-    CALL(StReal, fmi2GetRealStatus, fmi2Error, c, s, v);
+    Instance *I = (Instance *)c;
+    if (I && I->slave) {          /* the doSteps were the loader's: what pythonfmu would answer */
+        if (s == fmi2LastSuccessfulTime && v) {
+            *v = I->last_time;
+            return fmi2OK;
+        }
+        emit(I, fmi2Discard, "", "Invalid status inquiry for fmi2GetRealStatus");
+        return fmi2Discard;
+    }
+    FORWARD(StReal, fmi2GetRealStatus, s, v);
 }
 EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *v) {
-    CALL(StInt, fmi2GetIntegerStatus, fmi2Error, c, s, v);
+    FORWARD(StInt, fmi2GetIntegerStatus, s, v);
 }
 EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v) {
-    CALL(StBool, fmi2GetBooleanStatus, fmi2Error, c, s, v);
+    Instance *I = (Instance *)c;
+    if (I && I->slave) {
+        if (s == fmi2Terminated && v) {
+            *v = I->terminate ? 1 : 0;
+            return fmi2OK;
+        }
+        emit(I, fmi2Discard, "", "FMI function not supported: fmi2GetBooleanStatus");
+        return fmi2Discard;
+    }
+    FORWARD(StBool, fmi2GetBooleanStatus, s, v);
 }
 EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *v) {
-    CALL(StStr, fmi2GetStringStatus, fmi2Error, c, s, v);
+    FORWARD(StStr, fmi2GetStringStatus, s, v);
 }
