@@ -190,6 +190,53 @@ def package_name() -> str:
     return f"{_compile.PACKAGE}_{module_key()}"
 
 
+#: what each slave script runs before its imports (see :func:`own_modules_first`)
+_OWN_MODULES = '''
+def _quadfmu_own_modules(module, file, package):
+    # quadfmu build: this FMU's modules resolve from its own folder. The FMUs of one build
+    # share the package {package!r}, which the first of them imported from its folder; a
+    # host may have deleted that folder since (fmpy.simulate_fmu, OMSimulator), so the
+    # package (and pythonfmu, if it came from a folder that is gone) look here first.
+    import os, sys
+    root = sys.path[0] if sys.path else ""
+    if not os.path.isfile(os.path.join(root, module + ".py")):    # not imported by pythonfmu
+        root = os.path.dirname(os.path.abspath(file))
+    for name, mod in list(sys.modules.items()):
+        top = name.partition(".")[0]
+        if top != package and top != "pythonfmu":
+            continue
+        paths = getattr(mod, "__path__", None)
+        own = os.path.join(root, *name.split("."))
+        if paths is None or not os.path.isdir(own):
+            continue
+        alive = [p for p in paths if p != own and os.path.isdir(p)]
+        if top == package:
+            mod.__path__ = [own] + alive
+        elif len(alive) < len(list(paths)):
+            mod.__path__ = alive + [own]
+
+
+_quadfmu_own_modules(__name__, __file__, {package!r})
+del _quadfmu_own_modules
+'''
+
+
+def own_modules_first(source: str, package: str) -> str:
+    """A slave script's source with, after its docstring, the code that makes the modules
+    of ``package`` (and pythonfmu's, when they came from a folder that is gone) resolve from
+    this FMU's own ``resources/`` folder: all FMUs of a build share one package, and a host
+    may delete an FMU's folder before it loads the next (the function takes no name from
+    the module's scope: pythonfmu executes the script again, with separate locals, at
+    every instantiation)."""
+    tree = ast.parse(source)
+    first = tree.body[0] if tree.body else None
+    docstring = (isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant)
+                 and isinstance(first.value.value, str))
+    lines = source.splitlines(keepends=True)
+    at = first.end_lineno if docstring else 0
+    return "".join(lines[:at]) + _OWN_MODULES.format(package=package) + "".join(lines[at:])
+
+
 def _loader_plan() -> tuple[bool, str]:
     """Whether the loader will be built here (a C compiler exists on Linux), and why not."""
     if not sys.platform.startswith("linux"):
@@ -307,8 +354,9 @@ def build_all(out_dir, names=None, loader: bool = True, pure: bool = False,
             if names is not None and name not in names:
                 continue
             own = scripts / f"{Path(script).stem}_{key}.py"
-            own.write_text(_compile.rename_package((_HERE / script).read_text(encoding="utf-8"), package,
-                                                   str(_HERE / script)), encoding="utf-8")
+            own.write_text(own_modules_first(_compile.rename_package(
+                (_HERE / script).read_text(encoding="utf-8"), package, str(_HERE / script)), package),
+                encoding="utf-8")
             # the builder imports the script by module name: it must see the staged package
             sys.path.insert(0, str(pkg.parent))
             try:
