@@ -7,8 +7,10 @@ run from the repository root. ``run`` flies each ``scenarios/*.toml`` with ``qua
 (plots off) into ``OUT/<name>/``. ``compare`` reads ``BEFORE/<name>/metrics.json`` and
 ``AFTER/<name>/metrics.json`` for every name in AFTER and reports every value that differs,
 compared exactly (floats as the 17-digit numbers JSON holds; no tolerance), except the
-wall-clock timings ``wall_s`` and ``total_s``. A change of the code that must leave behaviour
-alone (a restructuring, an optimisation of the Python) is checked with
+wall-clock timings ``wall_s`` and ``total_s``; and every recorded signal of
+``<name>/timeseries.csv`` (every column at every communication point, as the 17 significant
+digits the file holds), where both runs wrote one. A change of the code that must leave
+behaviour alone (a restructuring, an optimisation of the Python) is checked with
 
     git stash; python -m tests.compare_runs run /tmp/before; git stash pop
     python -m tests.compare_runs run /tmp/after
@@ -46,6 +48,32 @@ def differences(before: Any, after: Any, where: str = "") -> Iterator[str]:
         yield f"{where}: {before!r} -> {after!r}"
 
 
+def timeseries_differences(before: Path, after: Path, limit: int = 5) -> list[str]:
+    """The columns of two timeseries.csv files that differ: a missing or added column, a
+    different number of rows, or, per column, the first row whose text differs."""
+    def read(path: Path) -> tuple[list[str], list[list[str]]]:
+        lines = path.read_text().splitlines()
+        return lines[0].split(","), [line.split(",") for line in lines[1:]]
+
+    (names_b, rows_b), (names_a, rows_a) = read(before), read(after)
+    out = [f"timeseries: column {n!r} only in {'before' if n in names_b else 'after'}"
+           for n in names_b + names_a if (n in names_b) != (n in names_a)]
+    if len(rows_b) != len(rows_a):
+        out.append(f"timeseries: {len(rows_b)} rows -> {len(rows_a)}")
+    col_a = {n: i for i, n in enumerate(names_a)}
+    for j, name in enumerate(names_b):
+        k = col_a.get(name)
+        if k is None:
+            continue
+        for r, (b, a) in enumerate(zip(rows_b, rows_a)):
+            if b[j] != a[k]:
+                out.append(f"timeseries: {name} at row {r} (t = {b[0]}): {b[j]} -> {a[k]}")
+                break
+        if len(out) >= limit:
+            break
+    return out
+
+
 def run_all(out: Path, scenarios: Path) -> int:
     failed = 0
     for path in sorted(scenarios.glob("*.toml")):
@@ -72,6 +100,9 @@ def compare(before: Path, after: Path) -> int:
             bad += 1
             continue
         diff = list(differences(json.loads(old.read_text()), json.loads((after / name / "metrics.json").read_text())))
+        series = [before / name / "timeseries.csv", after / name / "timeseries.csv"]
+        if all(f.is_file() for f in series):
+            diff += timeseries_differences(*series)
         print(f"{name:<28} {'identical' if not diff else f'{len(diff)} differences'}")
         for line in diff[:20]:
             print("  " + line)
