@@ -29,7 +29,7 @@ Otherwise these parts, each left out with a count of 0:
     evenly over the FMUs, each in its own host process: no crash, no hang, no fmi2Fatal,
     and a clean exit of every host process.
 ``--c-host N``
-    the C host of tests/c_host (compiled with gcc) runs the lemniscate's FMUs plus the three
+    quadfmu's C host (quadfmu.interop.c_host, compiled with gcc) runs the lemniscate's FMUs plus the three
     baselines for 15 s N times in a clean environment (``env -i PATH=/usr/bin:/bin``): exit 0.
 ``--fmucheck N``
     FMUComplianceChecker (``fmuCheck.linux64`` in ``--tools``, default $QUADFMU_TOOLS or ../shared/tools; not a
@@ -134,22 +134,18 @@ def soak_fuzz(total: int, jobs: int) -> dict:
 
 def soak_c_host(n: int) -> dict:
     """n runs of the C host on all seven FMUs (the lemniscate plus the baselines) for 15 s."""
-    gcc = shutil.which("gcc")
-    if gcc is None:
-        return {"part": "c-host", "runs": 0, "passed": False, "skipped": "gcc is not installed"}
-    import fmpy
-
     from quadfmu.fmus import build
-    from tests.c_host.c_host_plan import write_plan
+    from quadfmu.interop import c_host
 
+    try:
+        exe = c_host.compile_host()
+    except c_host.HostUnavailable as e:
+        return {"part": "c-host", "runs": 0, "passed": False, "skipped": str(e)}
     fmus = build.ensure_built()
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="quadfmu-soak-c-") as tmp:
         tmp = Path(tmp)
-        exe = tmp / "fmi_host"
-        include = Path(fmpy.__file__).parent / "c-code"
-        subprocess.run([gcc, "-std=c99", "-O2", f"-I{include}", "-o", str(exe), str(HERE / "c_host" / "fmi_host.c"),
-                        "-ldl"], check=True)
+        write_plan = c_host.write_plan
         followers = {k: fmus[k] for k in ("QuadPositionNested", "QuadPositionComponentwise",
                                           "QuadPositionComponentwiseRobust")}
         write_plan(ROOT / "scenarios" / "lemniscate.toml", fmus, "gauss-seidel", tmp / "plan.txt", tmp / "unzip",

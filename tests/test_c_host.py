@@ -1,5 +1,5 @@
-"""A C host (tests/c_host/fmi_host.c), compiled with gcc against the FMI 2.0 headers that
-fmpy ships, loads the FMUs with dlopen as Simulink or OpenModelica do, in a clean
+"""quadfmu's C host (quadfmu/interop/c_host/fmi_host.c), compiled with gcc against the FMI 2.0
+headers that fmpy ships, loads the FMUs with dlopen as Simulink or OpenModelica do, in a clean
 environment (``env -i PATH=/usr/bin:/bin``: no LD_PRELOAD, PYTHONHOME or PYTHONPATH).
 
 It has no event logic: the lemniscate's arming and mode switches come from the sequencer
@@ -28,7 +28,8 @@ from quadfmu import cli
 from quadfmu.interop import hostenv
 from quadfmu.orchestrator import run_scenario
 from tests.conftest import require_tool
-from tests.c_host.c_host_plan import write_plan, write_single_plan
+from quadfmu.interop import c_host
+from quadfmu.interop.c_host import write_plan, write_single_plan
 
 pytestmark = pytest.mark.interop
 
@@ -40,14 +41,13 @@ BASELINES = ("QuadPositionNested", "QuadPositionComponentwise", "QuadPositionCom
 
 
 def _compile(tmp_path_factory, source, name):
+    """A C program of tests/c_host, or (``fmi_host.c``) quadfmu's C host, compiled with gcc."""
     gcc = require_tool("gcc", "apt-get install gcc")
-    import fmpy
-    include = Path(fmpy.__file__).parent / "c-code"
-    assert (include / "fmi2Functions.h").is_file()
     exe = tmp_path_factory.mktemp(name) / name
-    p = subprocess.run([gcc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{include}",
-                        "-o", str(exe), str(HERE / "c_host" / source), "-ldl"],
-                       capture_output=True, text=True)
+    if source == "fmi_host.c":
+        return c_host.compile_host(exe)
+    p = subprocess.run([gcc] + c_host.FLAGS + [f"-I{c_host.headers()}", "-o", str(exe), str(HERE / "c_host" / source),
+                        "-ldl"], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     return exe
 

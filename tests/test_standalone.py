@@ -26,7 +26,7 @@ from quadfmu.fmus import build, loader
 from quadfmu.fmus.loader import runtime
 from quadfmu.orchestrator import run_scenario
 from tests import hidden_python
-from tests.c_host.c_host_plan import write_plan
+from quadfmu.interop.c_host import write_plan
 from tests.conftest import require_tool
 from tests.test_c_host import LEMNISCATE, _load_csv, host, probe  # noqa: F401 (fixtures)
 

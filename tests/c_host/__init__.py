@@ -1,1 +1,2 @@
-"""A plain C FMI 2.0 host and probe, and the plans that drive them (tests/test_c_host.py)."""
+"""C programs of the tests: an FMI 2.0 probe and a first-step timer (quadfmu's C host itself is
+quadfmu.interop.c_host)."""

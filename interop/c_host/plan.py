@@ -1,4 +1,4 @@
-"""Writes the plan file of the C host (fmi_host.c) for a scenario's system.
+"""Writes the plan file of quadfmu's C host (fmi_host.c) for a scenario's system.
 
 The plan lists, in the host's terms (FMU numbers and value references), what the
 quadfmu orchestrator would do with the scenario: FMUs and their extracted folders,
