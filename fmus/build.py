@@ -261,6 +261,7 @@ def content_hash(pure: bool = False, standalone: bool = False) -> str:
     h = hashlib.sha256()
     h.update(f"pythonfmu {pythonfmu.__version__}; python {sys.version_info[:2]}".encode())
     h.update(_code_digest().encode())
+    h.update(_OWN_MODULES.encode())
     with_loader, _ = _loader_plan()
     if with_loader:
         h.update(_loader.SOURCE.read_bytes())
