@@ -543,10 +543,12 @@ class FmuUnit(_UnitBase):
         """The set and get primitives extended with the Integer and Boolean signals: each
         type's inputs go from the buffer (float64, exact for 32-bit integers) through an
         int array to fmi2SetInteger / fmi2SetBoolean, its outputs from fmi2GetInteger /
-        fmi2GetBoolean back into the buffer."""
+        fmi2GetBoolean back into the buffer. A single signal of a type (a flight's mode, an
+        enable) is read and written as one item of the buffer, not through an index."""
         comp, fail = self._comp, self._fail
         sets, gets = [set_real] if set_real else [], [get_real] if get_real else []
         keep = []
+        item = memoryview(buf)             # one float64 of the buffer, as a Python float
         for kind, (in_vars, in_cols, out_vars, out_cols) in discrete.items():
             if in_vars:
                 fn, call = self._fn[f"fmi2Set{kind}"], f"fmi2Set{kind}"
@@ -568,7 +570,18 @@ class FmuUnit(_UnitBase):
                         return fail(call, st, t)
                     last[0] = new
                     return 0
-                sets.append(set_kind)
+
+                def set_one(t, fn=fn, call=call, vr=vr, c_vals=c_vals, last=last, c=int(in_cols[0])):
+                    new = item[c]
+                    if new == last[0]:
+                        return 0
+                    c_vals[0] = int(new)
+                    st = fn(comp, vr, 1, c_vals)
+                    if st > 1:
+                        return fail(call, st, t)
+                    last[0] = new
+                    return 0
+                sets.append(set_one if n == 1 else set_kind)
             if out_vars:
                 fn, call = self._fn[f"fmi2Get{kind}"], f"fmi2Get{kind}"
                 n = len(out_vars)
@@ -584,7 +597,14 @@ class FmuUnit(_UnitBase):
                         return fail(call, st, t)
                     buf[put] = vals
                     return 0
-                gets.append(get_kind)
+
+                def get_one(t, fn=fn, call=call, vr=vr, c_vals=c_vals, c=int(out_cols[0])):
+                    st = fn(comp, vr, 1, c_vals)
+                    if st > 1:
+                        return fail(call, st, t)
+                    item[c] = float(c_vals[0])
+                    return 0
+                gets.append(get_one if n == 1 else get_kind)
         self._keep_discrete = keep
         return _chain(sets), _chain(gets)
 
@@ -767,6 +787,7 @@ class InProcessUnit(_UnitBase):
             return 0
 
         sets, gets = [set_in] if set_in else [], [get_out] if get_out else []
+        item = memoryview(buf)             # one float64 of the buffer, as a Python float
         for kind, (d_in, d_in_cols, d_out, d_out_cols) in discrete.items():
             setter = slave.set_integer if kind == "Integer" else slave.set_boolean
             getter = slave.get_integer if kind == "Integer" else slave.get_boolean
@@ -786,7 +807,21 @@ class InProcessUnit(_UnitBase):
                     if q:
                         unit._drain()
                     return 0
-                sets.append(set_kind)
+
+                def set_one(t, setter=setter, conv=conv, vrs=vrs, last=last, call=f"fmi2Set{kind}",
+                            c=int(d_in_cols[0])):
+                    new = item[c]
+                    if new == last[0]:          # an input keeps its value until set again
+                        return 0
+                    try:
+                        setter(vrs, [conv(new)])
+                    except Exception as e:
+                        return fail_exc(call, e, t)
+                    last[0] = new
+                    if q:
+                        unit._drain()
+                    return 0
+                sets.append(set_one if len(vrs) == 1 else set_kind)
             if d_out:
                 vrs, put = [v.vr for v in d_out], _columns(d_out_cols)
 
@@ -798,7 +833,16 @@ class InProcessUnit(_UnitBase):
                     if q:
                         unit._drain()
                     return 0
-                gets.append(get_kind)
+
+                def get_one(t, getter=getter, vrs=vrs, call=f"fmi2Get{kind}", c=int(d_out_cols[0])):
+                    try:
+                        item[c] = float(getter(vrs)[0])
+                    except Exception as e:
+                        return fail_exc(call, e, t)
+                    if q:
+                        unit._drain()
+                    return 0
+                gets.append(get_one if len(vrs) == 1 else get_kind)
         set_in, get_out = _chain(sets), _chain(gets)
         self.has_inputs = set_in is not None
         self._compose(set_in, do_step, get_out)
