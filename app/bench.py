@@ -120,7 +120,7 @@ def worker(scenario: Path, build_kind: str, split: bool) -> dict:
     """One FMI run and one in-process run of the scenario with one build of the models (this
     process must not have imported them yet), and with ``split`` an instrumented run."""
     from quadfmu.fmus import build, compile as _compile
-    from quadfmu.orchestrator import load_scenario, run_scenario
+    from quadfmu.orchestrator import run_scenario
 
     if build_kind == "pure":
         os.environ[_compile.PURE_ENV] = "1"
@@ -137,23 +137,32 @@ def worker(scenario: Path, build_kind: str, split: bool) -> dict:
         out["sim_s"] = r.sim_s - r.start_time
         out["steps"] = r.steps
     if split:
-        sc = load_scenario(scenario)
-        accs: dict[str, dict] = {}
-        timed = {}
-        for inst, spec in sc.fmus.items():
-            acc = accs.setdefault(inst, {"unit": 0.0, "model": 0.0})
-            timed[inst] = _timed_class(classes[spec.fmu], acc)
-        # one class per instance: resolve by instance through a scenario whose models are
-        # renamed to the instance names
-        import dataclasses
-        renamed = dataclasses.replace(sc, fmus={i: dataclasses.replace(s, fmu=i) for i, s in sc.fmus.items()})
-        r = run_scenario(renamed, resolver=timed, in_process=True, plots=False)
-        if r.status != "completed":
-            raise RuntimeError(f"instrumented run of {scenario}: {r.status}: {r.message}")
-        calls = 5 * len(accs)           # timed calls per step: set, step, get, the model's two
-        out["split"] = {"wall_s": r.wall_s, "steps": r.steps, "timer_s": _timer_cost() * calls * r.steps,
-                        "units": {i: {"unit_s": a["unit"], "model_s": a["model"]} for i, a in accs.items()}}
+        out["split"] = instrumented_run(scenario, classes)
     return out
+
+
+def instrumented_run(scenario: Path, classes: dict) -> dict:
+    """An in-process run of the scenario with a timer around every call of the master into a
+    slave and, inside it, around the model's calls: wall time, steps, the timers' own cost and
+    each unit's unit and model seconds."""
+    from quadfmu.orchestrator import load_scenario, run_scenario
+
+    sc = load_scenario(scenario)
+    accs: dict[str, dict] = {}
+    timed = {}
+    for inst, spec in sc.fmus.items():
+        acc = accs.setdefault(inst, {"unit": 0.0, "model": 0.0})
+        timed[inst] = _timed_class(classes[spec.fmu], acc)
+    # one class per instance: resolve by instance through a scenario whose models are
+    # renamed to the instance names
+    import dataclasses
+    renamed = dataclasses.replace(sc, fmus={i: dataclasses.replace(s, fmu=i) for i, s in sc.fmus.items()})
+    r = run_scenario(renamed, resolver=timed, in_process=True, plots=False)
+    if r.status != "completed":
+        raise RuntimeError(f"instrumented run of {scenario}: {r.status}: {r.message}")
+    calls = 5 * len(accs)           # timed calls per step: set, step, get, the model's two
+    return {"wall_s": r.wall_s, "steps": r.steps, "timer_s": _timer_cost() * calls * r.steps,
+            "units": {i: {"unit_s": a["unit"], "model_s": a["model"]} for i, a in accs.items()}}
 
 
 def _worker_main(argv: list[str]) -> int:
@@ -255,6 +264,12 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="scenario file or name (default: lemniscate)")
     p.add_argument("--repeat", type=int, default=5, help="rounds: runs per path and build (default 5)")
     p.add_argument("--json", metavar="FILE", help="also write the figures to FILE as JSON")
+    p.add_argument("--hosts", action="store_true",
+                   help="fly the scenario through every host: quadfmu's C host, fmpy, in-process, "
+                        "OMSimulator (if on PATH or named by OMS_BIN), rounds alternating; and what the "
+                        "sequencer FMU adds to a step")
+    p.add_argument("--standalone", action="store_true",
+                   help="--hosts: also the C host and fmpy with the standalone FMUs")
     p.add_argument("--sweep", action="store_true",
                    help="benchmark sweeps: FMU reuse, runs per second with 1 and 2 workers and a "
                         "2-worker Dask LocalCluster")
@@ -284,6 +299,13 @@ def command(args: argparse.Namespace, scenarios=None) -> int:
     if args.repeat < 1:
         raise UsageError(f"--repeat must be >= 1, got {args.repeat}")
     path = resolve_scenario_path(args.scenario, scenarios)
+    if args.hosts and args.sweep:
+        raise UsageError("--hosts and --sweep are two benchmarks: give one")
+    if args.standalone and not args.hosts:
+        raise UsageError("--standalone belongs to --hosts")
+    if args.hosts:
+        from quadfmu import bench_hosts
+        return bench_hosts.command(args, path)
     if args.sweep:
         return _sweep_command(args, path)
     res = measure(path, args.repeat)
