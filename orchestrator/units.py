@@ -494,13 +494,12 @@ class FmuUnit(_UnitBase):
             in_np = np.empty(n_in)                # inputs scattered in the buffer: gathered first
             in_c = (ctypes.c_double * n_in).from_buffer(in_np)
         fail = self._fail
-        take = np.take
 
         set_in = get_out = None
         if n_in:
             def set_in(t: float | None) -> int:
                 if in_np is not None:
-                    take(buf, src, out=in_np)
+                    in_np[:] = buf[src]           # (np.take with out= costs three times as much)
                 st = setr(comp, in_vr, n_in, in_c)
                 return fail("fmi2SetReal", st, t) if st > 1 else 0
         if n_out:
@@ -528,7 +527,7 @@ class FmuUnit(_UnitBase):
             def set_and_step(t: float, h: float) -> int:
                 unit._mark = len(entries)
                 if in_np is not None:
-                    take(buf, src, out=in_np)
+                    in_np[:] = buf[src]
                 st = setr(comp, in_vr, n_in, in_c)
                 if st > 1:
                     return fail("fmi2SetReal", st, t)
