@@ -413,6 +413,18 @@ class FmuUnit(_UnitBase):
                                        "fmi2EnterInitializationMode", "fmi2ExitInitializationMode",
                                        "fmi2Terminate", "fmi2Reset"])
 
+    def _untyped(self, name: str):
+        """The 100 Hz path's form of an fmi2 function, a ctypes function object of its own that
+        the bound callables call with ctypes objects (the instance as c_void_p, counts as
+        c_size_t, the value arrays): a get or a set has no argument types, so ctypes converts
+        nothing, which halves the cost of the call; fmi2DoStep keeps those of its instance,
+        times and flag (a time is a Python float)."""
+        fn = self._fmu.dll[name]            # a new function object on each lookup
+        fn.restype = ctypes.c_int
+        if name == "fmi2DoStep":
+            fn.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+        return fn
+
     def _check(self, call: str, status: int, mark: int, t: float | None = None) -> None:
         """Raise for a failed call: a returned status above fmi2Warning, or a message
         logged with fmi2Error/fmi2Fatal status during the call (the only way a pythonfmu
@@ -479,12 +491,13 @@ class FmuUnit(_UnitBase):
         memory). When the sources of all inputs form one ascending run of the buffer,
         the input values are passed straight from the buffer as well.
         """
-        comp = self._comp
-        setr, getr, dostep = self._fn["fmi2SetReal"], self._fn["fmi2GetReal"], self._fn["fmi2DoStep"]
+        comp = ctypes.c_void_p(self._comp)
+        setr, getr, dostep = self._untyped("fmi2SetReal"), self._untyped("fmi2GetReal"), self._untyped("fmi2DoStep")
         (in_vars, in_src), n_out, discrete = self._split(in_vars, in_src, out_vars, out_start)
         out_vars = out_vars[:n_out]
         in_vars, src, contiguous = self._layout(buf, in_vars, in_src)
         n_in = len(in_vars)
+        c_n_in, c_n_out = ctypes.c_size_t(n_in), ctypes.c_size_t(n_out)
         in_vr = (ctypes.c_uint * max(n_in, 1))(*[v.vr for v in in_vars])
         out_vr = (ctypes.c_uint * max(n_out, 1))(*[v.vr for v in out_vars])
         in_np = None
@@ -500,57 +513,70 @@ class FmuUnit(_UnitBase):
             def set_in(t: float | None) -> int:
                 if in_np is not None:
                     in_np[:] = buf[src]           # (np.take with out= costs three times as much)
-                st = setr(comp, in_vr, n_in, in_c)
+                st = setr(comp, in_vr, c_n_in, in_c)
                 return fail("fmi2SetReal", st, t) if st > 1 else 0
         if n_out:
             out_c = (ctypes.c_double * n_out).from_buffer(buf[out_start:out_start + n_out])
 
             def get_out(t: float | None) -> int:
-                st = getr(comp, out_vr, n_out, out_c)
+                st = getr(comp, out_vr, c_n_out, out_c)
                 return fail("fmi2GetReal", st, t) if st > 1 else 0
 
         def do_step(t: float, h: float) -> int:
             st = dostep(comp, t, h, 1)
             return fail("doStep", st, t) if st > 1 else 0
 
-        self._keep = (in_vr, out_vr, src, in_np, buf)
-        self.has_inputs = n_in > 0
-        if discrete:
-            set_in, get_out = self._with_discrete(buf, discrete, set_in, get_out)
-            self.has_inputs = set_in is not None
-        self._compose(set_in, do_step, get_out)
-        if n_in and n_out and not discrete:
-            # the Gauss-Seidel step of a unit with inputs and outputs, in one function: the
-            # 100 Hz path's most frequent call (the same calls as the composition above)
-            unit, entries = self, self.log.entries
+        self._keep = (in_vr, out_vr, src, in_np, buf, comp, c_n_in, c_n_out)
+        d_sets, d_gets = self._with_discrete(buf, discrete) if discrete else ([], [])
+        sets, gets = [f for f in [set_in] if f] + d_sets, [f for f in [get_out] if f] + d_gets
+        self.has_inputs = bool(sets)
+        self._compose(_chain(sets), do_step, _chain(gets))
+        # the Gauss-Seidel step in one function: the 100 Hz path's most frequent call (the
+        # same calls as the composition above: Real inputs, Integer and Boolean inputs,
+        # doStep, Real outputs, Integer and Boolean outputs)
+        unit, entries = self, self.log.entries
 
-            def set_and_step(t: float, h: float) -> int:
-                unit._mark = len(entries)
+        def set_and_step(t: float, h: float) -> int:
+            unit._mark = len(entries)
+            if n_in:
                 if in_np is not None:
                     in_np[:] = buf[src]
-                st = setr(comp, in_vr, n_in, in_c)
+                st = setr(comp, in_vr, c_n_in, in_c)
                 if st > 1:
                     return fail("fmi2SetReal", st, t)
-                st = dostep(comp, t, h, 1)
+            for f in d_sets:
+                st = f(t)
                 if st > 1:
-                    return fail("doStep", st, t)
-                st = getr(comp, out_vr, n_out, out_c)
-                return fail("fmi2GetReal", st, t + h) if st > 1 else 0
-            self.set_and_step = set_and_step
+                    return st
+            st = dostep(comp, t, h, 1)
+            if st > 1:
+                return fail("doStep", st, t)
+            if n_out:
+                st = getr(comp, out_vr, c_n_out, out_c)
+                if st > 1:
+                    return fail("fmi2GetReal", st, t + h)
+            for f in d_gets:
+                st = f(t + h)
+                if st > 1:
+                    return st
+            return 0
+        self.set_and_step = set_and_step
 
-    def _with_discrete(self, buf: np.ndarray, discrete: dict, set_real, get_real):
-        """The set and get primitives extended with the Integer and Boolean signals: each
+    def _with_discrete(self, buf: np.ndarray, discrete: dict):
+        """The set and get primitives (two lists) of the Integer and Boolean signals: each
         type's inputs go from the buffer (float64, exact for 32-bit integers) through an
         int array to fmi2SetInteger / fmi2SetBoolean, its outputs from fmi2GetInteger /
         fmi2GetBoolean back into the buffer. A single signal of a type (a flight's mode, an
         enable) is read and written as one item of the buffer, not through an index."""
-        comp, fail = self._comp, self._fail
-        sets, gets = [set_real] if set_real else [], [get_real] if get_real else []
-        keep = []
+        comp, fail = ctypes.c_void_p(self._comp), self._fail
+        sets: list = []
+        gets: list = []
+        keep = [comp]
         item = memoryview(buf)             # one float64 of the buffer, as a Python float
+        one = ctypes.c_size_t(1)
         for kind, (in_vars, in_cols, out_vars, out_cols) in discrete.items():
             if in_vars:
-                fn, call = self._fn[f"fmi2Set{kind}"], f"fmi2Set{kind}"
+                fn, call = self._untyped(f"fmi2Set{kind}"), f"fmi2Set{kind}"
                 n = len(in_vars)
                 vr = (ctypes.c_uint * n)(*[v.vr for v in in_vars])
                 take = _columns(in_cols)
@@ -559,7 +585,8 @@ class FmuUnit(_UnitBase):
                 last: list = [None]        # what was set last: an input keeps it until set again
                 keep.append((vr, vals, last))
 
-                def set_kind(t, fn=fn, call=call, n=n, vr=vr, take=take, vals=vals, c_vals=c_vals, last=last):
+                def set_kind(t, fn=fn, call=call, n=ctypes.c_size_t(n), vr=vr, take=take, vals=vals, c_vals=c_vals,
+                             last=last):
                     new = buf[take].tolist()
                     if new == last[0]:
                         return 0
@@ -575,14 +602,14 @@ class FmuUnit(_UnitBase):
                     if new == last[0]:
                         return 0
                     c_vals[0] = int(new)
-                    st = fn(comp, vr, 1, c_vals)
+                    st = fn(comp, vr, one, c_vals)
                     if st > 1:
                         return fail(call, st, t)
                     last[0] = new
                     return 0
                 sets.append(set_one if n == 1 else set_kind)
             if out_vars:
-                fn, call = self._fn[f"fmi2Get{kind}"], f"fmi2Get{kind}"
+                fn, call = self._untyped(f"fmi2Get{kind}"), f"fmi2Get{kind}"
                 n = len(out_vars)
                 vr = (ctypes.c_uint * n)(*[v.vr for v in out_vars])
                 put = _columns(out_cols)
@@ -590,7 +617,7 @@ class FmuUnit(_UnitBase):
                 c_vals = (ctypes.c_int * n).from_buffer(vals)
                 keep.append((vr, vals))
 
-                def get_kind(t, fn=fn, call=call, n=n, vr=vr, put=put, vals=vals, c_vals=c_vals):
+                def get_kind(t, fn=fn, call=call, n=ctypes.c_size_t(n), vr=vr, put=put, vals=vals, c_vals=c_vals):
                     st = fn(comp, vr, n, c_vals)
                     if st > 1:
                         return fail(call, st, t)
@@ -598,14 +625,14 @@ class FmuUnit(_UnitBase):
                     return 0
 
                 def get_one(t, fn=fn, call=call, vr=vr, c_vals=c_vals, c=int(out_cols[0])):
-                    st = fn(comp, vr, 1, c_vals)
+                    st = fn(comp, vr, one, c_vals)
                     if st > 1:
                         return fail(call, st, t)
                     item[c] = float(c_vals[0])
                     return 0
                 gets.append(get_one if n == 1 else get_kind)
         self._keep_discrete = keep
-        return _chain(sets), _chain(gets)
+        return sets, gets
 
     # -- teardown ---------------------------------------------------------------
 
