@@ -55,10 +55,11 @@ class QuadPlant(QuadfmuSlave):
 
     def step(self, t, h):
         m = self.model
-        counts = (m.clipped_T, m.clipped_tau)
-        super().step(t, h)
-        if (m.clipped_T, m.clipped_tau) != counts:
-            self._report_clipping(t, counts)
+        clipped_T, clipped_tau = m.clipped_T, m.clipped_tau
+        self._call(t, h)
+        self._publish(m)
+        if m.clipped_T != clipped_T or m.clipped_tau != clipped_tau:
+            self._report_clipping(t, (clipped_T, clipped_tau))
 
     def _report_clipping(self, t, counts):
         """One fmi2Warning for the first clipped thrust command and one for the first

@@ -116,6 +116,7 @@ class QuadfmuSlave(Fmi2Slave):
         self._rejected = [None]      # outputs _publish did not write (one was not finite)
         self._publish = self._output_writer()
         self._call = None            # the model's compute or step, bound to the inputs by name
+        self._run = None             # _call and _publish in one function (see _bind_run)
         self.model = None
         self.error = None            # the message that makes this instance refuse to step
         self.time = 0.0
@@ -194,12 +195,16 @@ class QuadfmuSlave(Fmi2Slave):
         for port in self.OUTPUTS:
             if not port.name.isidentifier():
                 raise ValueError(f"output port name {port.name!r} is not an identifier")
-        fields = ", ".join(f"*o.{p.name}" if p.size else f"o.{p.name}" for p in self.OUTPUTS)
-        source = (f"def publish(o):\n    x = ({fields},)\n    if isfinite(sum(x)):\n"
-                  f"        store[{self._out0}:] = x\n    else:\n        rejected[0] = x\n")
+        source = f"def publish(o):\n{self._write_outputs()}"
         scope = {"store": self._values, "isfinite": math.isfinite, "rejected": self._rejected}
         exec(compile(source, f"<{type(self).__name__} outputs>", "exec"), scope)
         return scope["publish"]
+
+    def _write_outputs(self) -> str:
+        """The body of ``_publish`` (the outputs read by name from ``o``), as indented source."""
+        fields = ", ".join(f"*o.{p.name}" if p.size else f"o.{p.name}" for p in self.OUTPUTS)
+        return (f"    x = ({fields},)\n    if isfinite(sum(x)):\n        store[{self._out0}:] = x\n"
+                f"    else:\n        rejected[0] = x\n")
 
     def _bind_model(self):
         """The model's compute (feedthrough) or step method, called with the inputs by name:
@@ -207,6 +212,31 @@ class QuadfmuSlave(Fmi2Slave):
         communication point and the step; every other argument named like an input port gets
         that input; the rest keep their defaults. The call is generated once from the input
         table and the method's signature (no per-step loop over the ports)."""
+        method, args = self._model_arguments()
+        source = f"def call(t, h):\n    return method({args})\n"
+        scope = {"method": method, "v": self._values}
+        exec(compile(source, f"<{type(self).__name__} inputs>", "exec"), scope)
+        return scope["call"]
+
+    def _bind_run(self):
+        """For a slave that keeps the default ``step`` (``compute``, with feedthrough) and
+        ``_bind_model``: ``run(t, h)``, what those do (the model's call with the inputs by
+        name, then ``_publish``) in one generated function, the 100 Hz path's; else None."""
+        cls = type(self)
+        own = QuadfmuSlave.compute if self._lazy else QuadfmuSlave.step
+        if (getattr(cls, "compute" if self._lazy else "step") is not own
+                or cls._bind_model is not QuadfmuSlave._bind_model or not self.OUTPUTS):
+            return None
+        method, args = self._model_arguments()
+        result = f"    o = method({args})\n" if self._lazy else f"    method({args})\n    o = model\n"
+        source = f"def run(t, h):\n{result}{self._write_outputs()}"
+        scope = {"method": method, "v": self._values, "model": self.model, "store": self._values,
+                 "isfinite": math.isfinite, "rejected": self._rejected}
+        exec(compile(source, f"<{type(self).__name__} step>", "exec"), scope)
+        return scope["run"]
+
+    def _model_arguments(self):
+        """The model's compute or step method and the source of its arguments (see _bind_model)."""
         method = getattr(self.model, "compute" if self._lazy else "step")
         ports = {port.name: port for port in self.INPUTS}
         params = list(inspect.signature(method).parameters.values())
@@ -228,10 +258,7 @@ class QuadfmuSlave(Fmi2Slave):
         if unbound:
             raise TypeError(f"{type(self.model).__name__}.{method.__name__} takes no argument "
                             f"named {sorted(unbound)}")
-        source = f"def call(t, h):\n    return method({', '.join(args)})\n"
-        scope = {"method": method, "v": self._values}
-        exec(compile(source, f"<{type(self).__name__} inputs>", "exec"), scope)
-        return scope["call"]
+        return method, ", ".join(args)
 
     def to_xml(self, model_options=dict()):
         root = super().to_xml(model_options)
@@ -482,7 +509,10 @@ class QuadfmuSlave(Fmi2Slave):
                              "step refused", Fmi2Status.error)
                 return False
         try:
-            self.compute()
+            if self._run is not None:
+                self._run(self.time, 0.0)
+            else:
+                self.compute()
         except Exception:
             self._rejected[0] = None
             when = f"at t = {t:.6g} s " if t is not None else ""
@@ -528,6 +558,7 @@ class QuadfmuSlave(Fmi2Slave):
         try:
             self.model = self.make_model(self.parameters())
             self._call = self._bind_model()
+            self._run = self._bind_run()
             self.start()
         except ParameterError as exc:
             self._not_initialized(f"{self.instance_name}: invalid parameter "
@@ -571,7 +602,7 @@ class QuadfmuSlave(Fmi2Slave):
                          f"t = {current_time:.6g} s; step refused", Fmi2Status.error)
                 return False
         try:
-            self.step(float(current_time), float(step_size))
+            (self._run or self.step)(float(current_time), float(step_size))
         except Exception:
             self._rejected[0] = None
             self.log(f"{self.instance_name}: doStep at t = {current_time:.6g} s failed: "
@@ -612,6 +643,7 @@ class QuadfmuSlave(Fmi2Slave):
                 if self.model is None:
                     self.model = self.make_model(self.parameters())
                     self._call = self._bind_model()
+                    self._run = self._bind_run()
                 self.set_model_state(state["model"])
         except Exception as exc:   # a state this FMU cannot take: refuse to step, never fmi2Fatal
             self.model = None
