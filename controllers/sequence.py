@@ -52,7 +52,7 @@ class Channel:
             raise ParameterError(f"{name}_t", f"needs {SLOTS} times and {SLOTS} values, got "
                                               f"{len(times)} and {len(values)}")
         self.initial = check(f"{name}0", initial)
-        ts = []
+        ts: list[float] = []
         for i in range(n):
             t = finite(f"{name}_t[{i}]", times[i])
             if ts and not t > ts[-1]:

@@ -61,6 +61,7 @@ MODULES = (
     "quadfmu.controllers.attitude",
     "quadfmu.controllers.reference",
     "quadfmu.controllers.baselines",
+    "quadfmu.controllers.sequence",
 )
 #: the package the sources are written for
 PACKAGE = "quadfmu"
