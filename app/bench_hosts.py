@@ -8,8 +8,9 @@ The scenario (default: the lemniscate) flies, with the compiled models, through
 * fmpy: quadfmu's own master through fmpy (ctypes, the FMI 2.0 C API, the loader, pythonfmu);
 * in-process: the same slave classes called directly from Python (no FMI);
 * OMSimulator, when an ``OMSimulator`` binary is on PATH or named by ``OMS_BIN``: the
-  scenario's SSP archive (what ``quadfmu export-ssp`` writes), run to the stop time with a
-  CSV result file, in the same clean environment;
+  scenario's SSP archive (what ``quadfmu export-ssp`` writes), run to the stop time in the
+  same clean environment from a scratch folder, with OMSimulator's default result file (MAT)
+  and with a CSV result file (``--resultFile=result.csv``);
 * with ``--standalone``, the C host and fmpy again with the standalone FMUs (``quadfmu
   build --standalone``): in the C host the loader starts the Python the FMUs carry.
 
@@ -18,7 +19,7 @@ the same machine; the figures are medians over the rounds and their ratios. The 
 fmpy and in-process figures are the stepping loop's wall time (loading and initialization
 left out); OMSimulator's is the whole process (start-up, the FMUs' initialization and the
 result file included), and the stepping loop's cost is estimated from a second, short run
-(the stop time at a tenth) in each round.
+(the stop time at a tenth, default result file) in each round.
 
 Each round also flies, through fmpy and in-process, the same flight with the sequencer's
 switches as ``[[events]]`` of the master (the sequencer FMU left out, its targets' discrete
@@ -177,25 +178,28 @@ def oms_binary() -> str | None:
     return shutil.which("OMSimulator")
 
 
-def _run_oms(exe: str, archive: Path, stop: float, work: Path) -> float:
-    """Wall seconds of an OMSimulator process running the archive to ``stop`` (its result as CSV)."""
+def _run_oms(exe: str, archive: Path, stop: float, work: Path, csv: bool) -> float:
+    """Wall seconds of an OMSimulator process running the archive to ``stop`` from the scratch
+    folder ``work``, with its default result file (``<model>_res.mat`` there) or a CSV one."""
     from quadfmu.interop import c_host
-    work.mkdir(parents=True, exist_ok=True)
-    result = work / "result.csv"
-    result.unlink(missing_ok=True)
-    cmd = [exe, f"--stopTime={stop!r}", f"--resultFile={result}", f"--tempDir={work}", str(archive)]
+    if work.exists():
+        shutil.rmtree(work)
+    work.mkdir(parents=True)
+    cmd = [exe, f"--stopTime={stop!r}"] + (["--resultFile=result.csv"] if csv else []) + [str(archive)]
     t0 = time.perf_counter()
     p = subprocess.run(cmd, env=dict(c_host.CLEAN_ENV, HOME=str(work)), capture_output=True, text=True,
                        timeout=7200, cwd=work)
     wall = time.perf_counter() - t0
     log = p.stdout + p.stderr
     errors = [line for line in log.splitlines() if line.startswith("error:")]
-    if p.returncode != 0 or errors or not result.is_file():
+    results = [f for f in work.iterdir() if f.suffix == (".csv" if csv else ".mat") and f.stat().st_size]
+    if p.returncode != 0 or errors or not results:
         raise RuntimeError(f"OMSimulator (exit code {p.returncode}): "
                            f"{(errors or log.strip().splitlines() or ['no output'])[0]}")
-    last = result.read_text().rstrip().rsplit("\n", 1)[-1].split(",")[0]
-    if float(last) < stop - 1e-9:
-        raise RuntimeError(f"OMSimulator's result ends at t = {last} s, before {stop} s")
+    if csv:
+        last = results[0].read_text().rstrip().rsplit("\n", 1)[-1].split(",")[0]
+        if float(last) < stop - 1e-9:
+            raise RuntimeError(f"OMSimulator's result ends at t = {last} s, before {stop} s")
     return wall
 
 
@@ -245,8 +249,9 @@ def measure(scenario: Path, repeat: int = 5, standalone: bool = False, progress=
                     if "split" in res:
                         out["split"] = res["split"]
                 else:
-                    walls.setdefault("oms", []).append(_run_oms(oms, archive, stop, tmp / "oms"))
-                    walls.setdefault("oms_short", []).append(_run_oms(oms, archive, short, tmp / "oms"))
+                    walls.setdefault("oms", []).append(_run_oms(oms, archive, stop, tmp / "oms", False))
+                    walls.setdefault("oms_csv", []).append(_run_oms(oms, archive, stop, tmp / "oms", True))
+                    walls.setdefault("oms_short", []).append(_run_oms(oms, archive, short, tmp / "oms", False))
             load.append(os.getloadavg()[0])
     out["walls"] = walls
     out["median_s"] = {k: statistics.median(v) for k, v in walls.items()}
@@ -257,7 +262,8 @@ def measure(scenario: Path, repeat: int = 5, standalone: bool = False, progress=
 # ----------------------------------------------------------------------------- report
 _LABELS = {"c_host": "C host (env -i)", "c_host_standalone": "C host, standalone FMUs",
            "fmpy": "fmpy (quadfmu's master)", "fmpy_standalone": "fmpy, standalone FMUs",
-           "in_process": "in-process", "oms": "OMSimulator (archive, whole process)"}
+           "in_process": "in-process", "oms": "OMSimulator (archive, MAT result)",
+           "oms_csv": "OMSimulator, CSV result file"}
 
 
 def report(res: dict) -> str:
@@ -267,7 +273,7 @@ def report(res: dict) -> str:
              f"{res['load'][0]:.2f} at the start, {max(res['load']):.2f} at most",
              f"  {'host':<38} {'wall [s]':>9} {'x real time':>12} {'us/step':>9} {'/ in-process':>13}"]
     ip = med["in_process"]
-    for key in ("c_host", "c_host_standalone", "fmpy", "fmpy_standalone", "in_process", "oms"):
+    for key in ("c_host", "c_host_standalone", "fmpy", "fmpy_standalone", "in_process", "oms", "oms_csv"):
         if key not in med:
             continue
         n = res.get(f"{key}_steps", steps)
