@@ -26,6 +26,7 @@ alone (a step after a restored FMU state gives what it gave the first time).
 """
 from __future__ import annotations
 
+import math
 from bisect import bisect_right
 
 from quadfmu.controllers.position import MODE_ACTIVE, MODES
@@ -75,6 +76,12 @@ class Channel:
         i = bisect_right(self.times, limit)
         return self.values[i - 1] if i else self.initial
 
+    def around(self, limit: float) -> tuple[float, float]:
+        """The times of the last switch at or before ``limit`` and of the first after it
+        (-infinity and infinity where there is none): the value is ``at(limit)`` between them."""
+        i = bisect_right(self.times, limit)
+        return (self.times[i - 1] if i else -math.inf), (self.times[i] if i < len(self.times) else math.inf)
+
 
 def _mode(name: str, value) -> int:
     if isinstance(value, bool) or value not in MODES:
@@ -114,6 +121,14 @@ class FlightSequence:
         limit = t + h + h * TOLERANCE
         self.mode = self._mode.at(limit)
         self.enable = self._enable.at(limit)
+
+    def constant_around(self, limit: float) -> tuple[float, float]:
+        """The times between which the outputs are those at ``limit``: the last switch of
+        either command at or before it and the first after it (a step gives them again when
+        its ``t + h + h * TOLERANCE`` lies in that range, the first included)."""
+        m0, m1 = self._mode.around(limit)
+        e0, e1 = self._enable.around(limit)
+        return max(m0, e0), min(m1, e1)
 
     def state(self) -> tuple:
         return ()

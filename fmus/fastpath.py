@@ -13,14 +13,18 @@ calls Python for everything else:
   it calls pythonfmu's fmi2Instantiate or fmi2Reset and takes it afterwards: the slave
   pythonfmu has just built. A slave that never announces itself (a plain ``Fmi2Slave``)
   gets every call through pythonfmu, as before.
-* ``slave._fmi2_fast_path()`` returns ``(values, types, fixed, out0, on_set, ready)``:
-  the value list; one type code per value reference (:data:`TYPE_CODES`, bytes); 1 per
-  value reference that is a fixed parameter (bytes); the first value reference of the
-  outputs, which are declared last and are all that ``do_step`` writes; a method the
-  loader calls, before it next calls Python, when it has served sets in C (what a set
-  marks); and a method that says whether gets and sets may now be served from the values
-  (after initialization mode). It returns None for a slave class that overrides a get or
-  set method: then that method runs for every call.
+* ``slave._fmi2_fast_path()`` returns ``(values, types, fixed, out0, on_set, ready, quiet,
+  skipped)``: the value list; one type code per value reference (:data:`TYPE_CODES`,
+  bytes); 1 per value reference that is a fixed parameter (bytes); the first value
+  reference of the outputs, which are declared last and are all that ``do_step`` writes; a
+  method the loader calls, before it next calls Python, when it has served sets in C (what
+  a set marks); a method that says whether gets and sets may now be served from the values
+  (after initialization mode); and, for a slave whose outputs stay constant between known
+  times (a timed sequence), ``quiet(h)``: after a successful doStep, the range ``(since,
+  until)`` such that a doStep of size ``h`` ending at ``since <= t + h < until``, with no
+  value set in between, changes nothing but the slave's time (else None), and
+  ``skipped(t)``, which sets that time. It returns None for a slave class that overrides a get or set
+  method: then that method runs for every call.
 * The loader serves a get or set in C when ``ready()`` said so and every value reference
   is one of that type (and not a fixed parameter, for a set); anything else (a bad value
   reference, a fixed parameter, String values, initialization mode, where outputs follow
@@ -32,7 +36,9 @@ calls Python for everything else:
   look at an empty log queue), passes the messages of the slave's log queue to the host's
   logger as pythonfmu does, only when there are some, and keeps what pythonfmu keeps for
   fmi2GetRealStatus / fmi2GetBooleanStatus (the last successful time, whether the slave
-  wants to terminate).
+  wants to terminate). A doStep that ``quiet`` says changes nothing it answers in C (the
+  slave's time is set with ``skipped`` before Python is next called); any other call into
+  Python ends that until the next doStep in Python.
 """
 from __future__ import annotations
 

@@ -1,8 +1,10 @@
 """FMU adapter of the flight sequence (quadfmu.controllers.sequence): the timed switches of
 the position controller's ``mode`` and the attitude controller's ``enable`` as parameters,
 the two commands as outputs."""
+import math
+
 from quadfmu.controllers.position import MODE_ACTIVE
-from quadfmu.controllers.sequence import SLOT_TIME, SLOTS, FlightSequence
+from quadfmu.controllers.sequence import SLOT_TIME, SLOTS, TOLERANCE, FlightSequence
 from quadfmu.fmus.ports import Port, scalar
 from quadfmu.fmus.slave import QuadfmuSlave
 
@@ -43,3 +45,13 @@ class QuadSequencer(QuadfmuSlave):
     def start(self):
         self.model.reset(self.time)
         self._publish(self.model)
+
+    def _fmi2_quiet(self, h):
+        """The outputs are a function of time alone: after a step they stay as they are between
+        the last switch shown and the next one. A step of size h whose end lies from that last
+        switch on, and before the next one less twice the timing rule's tolerance (h / 1000, a
+        margin far above the rounding of a time), changes nothing but the time."""
+        if self.model is None or self.error is not None:
+            return math.inf, -math.inf
+        since, until = self.model.constant_around(self.time + h * TOLERANCE)
+        return since, until - 2.0 * h * TOLERANCE

@@ -409,7 +409,16 @@ class QuadfmuSlave(Fmi2Slave):
             return None
         types = b"".join(fastpath.TYPE_CODES[t] for t in self._types)
         fixed = bytes(i in self._fixed_vrs for i in range(len(self._values)))
-        return self._values, types, fixed, self._out0, self._fmi2_values_set, self._fmi2_ready
+        return (self._values, types, fixed, self._out0, self._fmi2_values_set, self._fmi2_ready,
+                self._fmi2_quiet, self._fmi2_skipped)
+
+    #: a slave whose outputs stay constant between known times defines ``_fmi2_quiet(h)``
+    #: (see :mod:`quadfmu.fmus.fastpath`): the loader then answers the doSteps in between itself
+    _fmi2_quiet = None
+
+    def _fmi2_skipped(self, t_end: float) -> None:
+        """The loader answered the doSteps up to ``t_end`` itself (they changed nothing else)."""
+        self.time = t_end
 
     def _fmi2_values_set(self):
         """The loader served sets in C since it last called Python: what a set marks."""

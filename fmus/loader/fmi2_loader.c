@@ -622,6 +622,10 @@ typedef struct {
     char **categories;
     /* the slave's values in C (slave NULL: every call goes to pythonfmu) */
     PyObject *slave, *values, *queue, *do_step, *on_set, *ready_fn;
+    PyObject *quiet_fn, *skipped_fn;     /* a slave quiet between known times (else quiet_fn NULL) */
+    double quiet_h, quiet_since, quiet_until;   /* doSteps of size quiet_h ending in [since, until) change nothing */
+    int skipped;                        /* doSteps were answered here: the slave's time is skipped_to */
+    double skipped_to;
     int n, out0;
     int ready;                          /* gets and sets are served here */
     int set_here;                       /* sets were served here since Python was last called */
@@ -698,7 +702,8 @@ static void drain(Instance *I) {
 }
 
 static void release_slave(Instance *I) {
-    PyObject **refs[] = {&I->slave, &I->values, &I->queue, &I->do_step, &I->on_set, &I->ready_fn};
+    PyObject **refs[] = {&I->slave, &I->values, &I->queue, &I->do_step, &I->on_set, &I->ready_fn, &I->quiet_fn,
+                         &I->skipped_fn};
     for (size_t k = 0; k < sizeof refs / sizeof refs[0]; k++) {
         if (*refs[k]) py.Py_DecRef(*refs[k]);
         *refs[k] = NULL;
@@ -714,7 +719,8 @@ static void release_slave(Instance *I) {
     I->real = NULL;
     I->integer = NULL;
     I->dirty = NULL;
-    I->n = I->n_dirty = I->ready = I->set_here = 0;
+    I->n = I->n_dirty = I->ready = I->set_here = I->skipped = 0;
+    I->quiet_until = -INFINITY;
 }
 
 /* the values of the slave's list from value reference `from` on, into the C copy (GIL held);
@@ -757,6 +763,19 @@ static void push(Instance *I) {
         I->is_dirty[vr] = 0;
     }
     I->n_dirty = 0;
+    if (I->skipped) {
+        I->skipped = 0;
+        PyObject *t = py.PyFloat_FromDouble(I->skipped_to);
+        PyObject *args = t ? py.PyTuple_New(1) : NULL;
+        PyObject *r = NULL;
+        if (args) {
+            py.PyTuple_SetItem(args, 0, t);
+            r = py.PyObject_CallObject(I->skipped_fn, args);
+            py.Py_DecRef(args);
+        }
+        if (r) py.Py_DecRef(r);
+        else py.PyErr_Clear();
+    }
     if (I->set_here) {
         I->set_here = 0;
         PyObject *r = py.PyObject_CallNoArgs(I->on_set);
@@ -768,6 +787,7 @@ static void push(Instance *I) {
 /* after a call into the slave: every value, and whether gets and sets are served here */
 static void resync(Instance *I) {
     if (!I->slave) return;
+    I->quiet_until = -INFINITY;              /* a doStep in Python says it again */
     PyObject *r = py.PyObject_CallNoArgs(I->ready_fn);
     int ready = r ? py.PyObject_IsTrue(r) : 0;
     if (r) py.Py_DecRef(r);
@@ -788,7 +808,7 @@ static void attach(Instance *I) {
         layout = py.PyObject_CallNoArgs(method);
         py.Py_DecRef(method);
     }
-    if (layout && py.PyTuple_Size(layout) == 6) {
+    if (layout && py.PyTuple_Size(layout) == 8) {
         PyObject *values = py.PyTuple_GetItem(layout, 0), *types = py.PyTuple_GetItem(layout, 1),
                  *fixed = py.PyTuple_GetItem(layout, 2), *out0 = py.PyTuple_GetItem(layout, 3);
         ssize_t n = py.PyList_Size(values);
@@ -809,9 +829,14 @@ static void attach(Instance *I) {
             I->values = values;
             I->on_set = py.PyTuple_GetItem(layout, 4);
             I->ready_fn = py.PyTuple_GetItem(layout, 5);
+            I->quiet_fn = py.PyTuple_GetItem(layout, 6);
+            I->skipped_fn = py.PyTuple_GetItem(layout, 7);
+            if (py.PyObject_IsTrue(I->quiet_fn) != 1) I->quiet_fn = NULL;     /* None: never quiet */
             py.Py_IncRef(I->values);
             py.Py_IncRef(I->on_set);
             py.Py_IncRef(I->ready_fn);
+            py.Py_IncRef(I->skipped_fn);
+            if (I->quiet_fn) py.Py_IncRef(I->quiet_fn);
             I->queue = py.PyObject_GetAttrString(I->slave, "log_queue");
             I->do_step = py.PyObject_GetAttrString(I->slave, "do_step");
             if (I->type && I->fixed && I->is_dirty && I->real && I->integer && I->dirty && I->queue &&
@@ -1135,6 +1160,13 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
     Instance *I = (Instance *)c;
     if (!I) return fmi2Error;
     if (!I->slave) FORWARD(Step, fmi2DoStep, t, h, noSetPrior);
+    if (I->quiet_fn && I->ready && !I->n_dirty && !I->set_here && h == I->quiet_h && I->quiet_since <= t + h &&
+        t + h < I->quiet_until) {
+        /* a step of a quiet slave that changes nothing but its time: answered here */
+        I->last_time = I->skipped_to = t + h;
+        I->skipped = 1;
+        return fmi2OK;
+    }
     int g = py_enter();
     push(I);
     PyObject *args = py.PyTuple_New(2), *r = NULL;
@@ -1168,6 +1200,23 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolea
     py.Py_DecRef(r);
     drain(I);
     if (I->ready && !pull(I, I->out0)) I->ready = 0;
+    I->quiet_until = -INFINITY;
+    if (ok && I->quiet_fn) {
+        PyObject *arg = py.PyFloat_FromDouble(h), *args = arg ? py.PyTuple_New(1) : NULL, *q = NULL;
+        if (args) {
+            py.PyTuple_SetItem(args, 0, arg);
+            q = py.PyObject_CallObject(I->quiet_fn, args);
+            py.Py_DecRef(args);
+        }
+        double since = q && py.PyTuple_Size(q) == 2 ? py.PyFloat_AsDouble(py.PyTuple_GetItem(q, 0)) : NAN;
+        double until = q && py.PyTuple_Size(q) == 2 ? py.PyFloat_AsDouble(py.PyTuple_GetItem(q, 1)) : NAN;
+        if (q) py.Py_DecRef(q);
+        if (!py.PyErr_Occurred() && since == since && until == until) {
+            I->quiet_h = h;
+            I->quiet_since = since;
+            I->quiet_until = until;
+        }
+    }
     if (py.PyErr_Occurred()) py.PyErr_Clear();
     py_leave(g);
     (void)noSetPrior;
