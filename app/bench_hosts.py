@@ -212,7 +212,7 @@ def measure(scenario: Path, repeat: int = 5, standalone: bool = False, progress=
     sc = load_scenario(scenario)
     fmus = build.ensure_built()
     sa_fmus = build.ensure_built(standalone=True) if standalone else None
-    exe = c_host.compile_host()
+    exe = c_host.compile_host(build.default_cache_dir() / "c-host")
     oms = oms_binary()
     load = [os.getloadavg()[0]]
     hosts = ["c_host", "python"] + (["c_host_standalone"] if standalone else []) + (["oms"] if oms else [])

@@ -138,7 +138,7 @@ def soak_c_host(n: int) -> dict:
     from quadfmu.interop import c_host
 
     try:
-        exe = c_host.compile_host()
+        exe = c_host.compile_host(build.default_cache_dir() / "c-host")
     except c_host.HostUnavailable as e:
         return {"part": "c-host", "runs": 0, "passed": False, "skipped": str(e)}
     fmus = build.ensure_built()

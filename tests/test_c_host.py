@@ -43,9 +43,9 @@ BASELINES = ("QuadPositionNested", "QuadPositionComponentwise", "QuadPositionCom
 def _compile(tmp_path_factory, source, name):
     """A C program of tests/c_host, or (``fmi_host.c``) quadfmu's C host, compiled with gcc."""
     gcc = require_tool("gcc", "apt-get install gcc")
-    exe = tmp_path_factory.mktemp(name) / name
     if source == "fmi_host.c":
-        return c_host.compile_host(exe)
+        return c_host.compile_host(tmp_path_factory.mktemp(name))
+    exe = tmp_path_factory.mktemp(name) / name
     p = subprocess.run([gcc] + c_host.FLAGS + [f"-I{c_host.headers()}", "-o", str(exe), str(HERE / "c_host" / source),
                         "-ldl"], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr

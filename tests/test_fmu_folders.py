@@ -20,6 +20,7 @@ import pytest
 
 from quadfmu.fmus import build, loader
 from quadfmu.interop import c_host
+from tests.test_c_host import host  # noqa: F401 (fixture)
 
 ORDERS = 3
 
@@ -59,11 +60,11 @@ def test_simulate_fmu_runs_every_fmu_of_the_build_one_after_another_in_every_dra
             assert res[p] == rows, f"{Path(p).stem} after {[q.stem for q in order]} differs from its run alone"
 
 
-def test_the_c_host_deletes_each_fmus_folder_before_loading_the_next_in_every_drawn_order(quad_fmus, tmp_path):
+def test_the_c_host_deletes_each_fmus_folder_before_loading_the_next_in_every_drawn_order(host, quad_fmus, tmp_path):
     missing = [n for n, p in quad_fmus.items() if not loader.installed(p)]
     if missing:
         pytest.skip(f"the FMUs were built without quadfmu's loader (no C compiler): {', '.join(missing)}")
-    exe = c_host.compile_host()
+    exe = host
     names = list(build.SLAVES)
     alone = {}
     for name in names:

@@ -29,6 +29,7 @@ from quadfmu.fmus import build, loader
 from quadfmu.interop import c_host
 from quadfmu.interop.compliance.host import Library
 from tests.conftest import require_tool
+from tests.test_c_host import host  # noqa: F401 (fixture)
 
 pytestmark = pytest.mark.interop
 
@@ -213,11 +214,11 @@ def _plan(fmus, tmp_path, n_steps):
     return tmp_path / "plan.txt"
 
 
-def test_a_c_host_makes_no_thread_state_per_call(loaded_fmus, tmp_path):
+def test_a_c_host_makes_no_thread_state_per_call(host, loaded_fmus, tmp_path):
     """pythonfmu alone builds and deletes a thread state (an mmap and a munmap) at every call from a
     host thread; with the loader, 400 steps (6000 calls) cost the process as many as 100."""
     strace = require_tool("strace", "apt-get install strace")
-    exe = c_host.compile_host()
+    exe = host
     counts = {}
     for n in (100, 400):
         plan = _plan(loaded_fmus, tmp_path / str(n), n)
@@ -233,9 +234,9 @@ def test_a_c_host_makes_no_thread_state_per_call(loaded_fmus, tmp_path):
     assert max(grown.values()) <= 30, f"300 more steps made {grown} more calls"
 
 
-def test_two_threads_and_instances_moved_between_threads_fly_as_one_thread(loaded_fmus, tmp_path):
+def test_two_threads_and_instances_moved_between_threads_fly_as_one_thread(host, loaded_fmus, tmp_path):
     plan = _plan(loaded_fmus, tmp_path, 1500)
-    exe = c_host.compile_host()
+    exe = host
     runs = {"one": [], "two": ["--threads", "2"], "handoff": ["--handoff", "7"],
             "both": ["--threads", "2", "--handoff", "50"]}
     for label, options in runs.items():
@@ -248,13 +249,13 @@ def test_two_threads_and_instances_moved_between_threads_fly_as_one_thread(loade
         assert (tmp_path / name).read_bytes() == one, name
 
 
-def test_valgrind_finds_no_error_with_two_threads_and_instances_moved_between_threads(loaded_fmus, tmp_path):
+def test_valgrind_finds_no_error_with_two_threads_and_instances_moved_between_threads(host, loaded_fmus, tmp_path):
     """Two copies of the lemniscate's five FMUs, each initialized on a thread of its own and then
     stepped on a new thread every 3 steps (the thread states made at each thread's first call
     and dropped at its end), under valgrind memcheck, exit included."""
     valgrind = require_tool("valgrind", "apt-get install valgrind")
     plan = _plan(loaded_fmus, tmp_path, 9)
-    exe = c_host.compile_host()
+    exe = host
     p = subprocess.run([valgrind, "--error-exitcode=99", "--error-limit=no", str(exe), "--threads", "2",
                         "--handoff", "3", str(plan), str(tmp_path / "out.csv")], env=c_host.CLEAN_ENV,
                        capture_output=True, text=True, timeout=600)

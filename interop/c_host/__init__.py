@@ -4,7 +4,8 @@ system (or for one FMU alone). ``quadfmu bench --hosts`` times it; the tests run
 clean environment, in several threads and with each FMU's folder deleted before the next.
 
 :func:`compile_host` compiles it with the system C compiler against the FMI 2.0 headers
-that fmpy ships (``fmpy/c-code``), once per source, into the FMU cache.
+that fmpy ships (``fmpy/c-code``), once per source, into a folder (the command line's: the
+FMU cache's ``c-host/``).
 """
 from __future__ import annotations
 
@@ -39,22 +40,20 @@ def headers() -> Path:
     return folder
 
 
-def compile_host(dest: Path | None = None) -> Path:
-    """The compiled host: at ``dest`` if given, else in the FMU cache (once per source and
-    compiler). Raises :class:`HostUnavailable` without a C compiler or when it fails."""
-    from quadfmu.fmus import build
+def compile_host(folder: Path) -> Path:
+    """The host compiled into ``folder/<key>/fmi_host``, ``<key>`` a digest of the source, the
+    compiler and its flags (compiled only when it is not there yet). Raises
+    :class:`HostUnavailable` without a C compiler or when the compilation fails."""
     from quadfmu.fmus.loader import compiler
 
     cc = compiler()
     if cc is None:
         raise HostUnavailable("no C compiler (cc, gcc or clang) found")
     include = headers()
-    if dest is None:
-        key = hashlib.sha256(SOURCE.read_bytes() + " ".join(cc + FLAGS).encode()).hexdigest()[:16]
-        dest = build.default_cache_dir() / "c-host" / key / "fmi_host"
-        if dest.is_file():
-            return dest
-    dest = Path(dest)
+    key = hashlib.sha256(SOURCE.read_bytes() + " ".join(cc + FLAGS).encode()).hexdigest()[:16]
+    dest = Path(folder) / key / "fmi_host"
+    if dest.is_file():
+        return dest
     dest.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="fmi_host_", dir=dest.parent) as tmp:
         exe = Path(tmp) / "fmi_host"
