@@ -21,8 +21,9 @@ left out); OMSimulator's is the whole process (start-up, the FMUs' initializatio
 result file included), and the stepping loop's cost is estimated from a second, short run
 (the stop time at a tenth, default result file) in each round.
 
-Each round also flies, through fmpy and in-process, the same flight with the sequencer's
-switches as ``[[events]]`` of the master (the sequencer FMU left out, its targets' discrete
+A round's fmpy and in-process figures are the medians of :data:`INNER` runs each in one
+worker process, the kinds in turn. Each round also flies, through fmpy and in-process, the
+same flight with the sequencer's switches as ``[[events]]`` of the master (the sequencer FMU left out, its targets' discrete
 inputs set at the same times): the difference of the medians is what the sequencer adds to
 a step. The first round also runs the C host with ``--profile`` (the time of each FMU's
 set, doStep and get calls) and an instrumented in-process run (each unit's model and
@@ -89,9 +90,14 @@ def events_variant(path: Path):
 
 
 # ----------------------------------------------------------------------------- worker
+#: runs of each kind per worker (alternating; the worker reports their median)
+INNER = 3
+
+
 def worker(scenario: Path, fmus: dict[str, str], standalone: dict[str, str] | None, split: bool) -> dict:
     """fmpy and in-process runs of the scenario and of its events variant, compiled models (this
-    process must not have imported the models yet); with ``split`` an instrumented in-process run."""
+    process must not have imported the models yet), each kind :data:`INNER` times in turn, their
+    medians; with ``split`` an instrumented in-process run."""
     from quadfmu import bench
     from quadfmu.fmus import build
     from quadfmu.orchestrator import run_scenario
@@ -104,15 +110,18 @@ def worker(scenario: Path, fmus: dict[str, str], standalone: dict[str, str] | No
             ("in_process", scenario, classes, True), ("in_process_events", variant, classes, True)]
     if standalone:
         runs.insert(1, ("fmpy_standalone", scenario, standalone, False))
-    for key, sc, resolver, in_process in runs:
-        r = run_scenario(sc, resolver=resolver, in_process=in_process, plots=False)
-        if r.status != "completed":
-            raise RuntimeError(f"{key} run of {scenario}: {r.status}: {r.message}")
-        out[key] = r.wall_s
-        if key == "fmpy":
-            out["sim_s"], out["steps"] = r.sim_s - r.start_time, r.steps
-        elif key.endswith("events"):
-            out["steps_events"] = r.steps
+    walls: dict[str, list[float]] = {}
+    for _ in range(INNER):
+        for key, sc, resolver, in_process in runs:
+            r = run_scenario(sc, resolver=resolver, in_process=in_process, plots=False)
+            if r.status != "completed":
+                raise RuntimeError(f"{key} run of {scenario}: {r.status}: {r.message}")
+            walls.setdefault(key, []).append(r.wall_s)
+            if key == "fmpy":
+                out["sim_s"], out["steps"] = r.sim_s - r.start_time, r.steps
+            elif key.endswith("events"):
+                out["steps_events"] = r.steps
+    out.update({key: statistics.median(w) for key, w in walls.items()})
     if split:
         out["split"] = bench.instrumented_run(scenario, classes)
     return out
