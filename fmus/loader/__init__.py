@@ -10,7 +10,8 @@ Python; ``QUADFMU_PYTHON`` (a Python installation prefix, or a libpython path) o
 the record, for a machine whose Python lives elsewhere. In a process that already has a
 Python (fmpy, libcosimpy, ecospy, this orchestrator) that Python is used, as before.
 The loader also finalizes the interpreter at process exit in the order pythonfmu's
-library needs (see the C file). A standalone FMU (``quadfmu build --standalone``) also
+library needs, keeps one Python thread state per host thread, and serves the gets and sets
+of quadfmu's slaves in C (see the C file and :mod:`quadfmu.fmus.fastpath`). A standalone FMU (``quadfmu build --standalone``) also
 carries a Python runtime of its own (:mod:`quadfmu.fmus.loader.runtime`), which the loader
 starts when the process has no Python and ``QUADFMU_PYTHON`` is not set.
 

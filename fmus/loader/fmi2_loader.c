@@ -23,9 +23,21 @@
  *      resources/quadfmu-python.cfg. For QUADFMU_PYTHON and the recorded Python it sets
  *      PYTHONHOME for the interpreter's start-up unless the host has set it (it is
  *      restored once the interpreter runs);
- *   3. loads pythonfmu's library and forwards every fmi2 call to it.
+ *   3. loads pythonfmu's library and forwards fmi2 calls to it.
  *
  * fmi2GetTypesPlatform and fmi2GetVersion answer without Python.
+ *
+ * Calls (the second half of this file): the host holds the loader's instance, which holds
+ * pythonfmu's. The loader keeps one Python thread state per host thread (pythonfmu alone
+ * builds and deletes one at every call from a thread Python never saw). For a slave that
+ * announces itself (quadfmu's: the protocol is in quadfmu/fmus/fastpath.py) it keeps a C
+ * copy of the slave's values and, once initialization is over, serves fmi2Get/Set of Real,
+ * Integer and Boolean values from it; it calls the slave's do_step itself in fmi2DoStep
+ * (passing the slave's log on only when it holds something), answers the doSteps that a
+ * quiet slave says change nothing, and answers fmi2GetRealStatus / fmi2GetBooleanStatus
+ * from what those gave. Everything else, and every call of another slave, goes to
+ * pythonfmu: initialization mode, String values, FMU states, reset, and every get or set it
+ * does not serve (a refusal then has pythonfmu's and the slave's own status and message).
  *
  * Exit: pythonfmu's library keeps its interpreter state in a static shared_ptr, destroyed by
  * the exit handlers, and then resets it again from its ELF destructor (_dl_fini): a write
