@@ -414,15 +414,13 @@ class FmuUnit(_UnitBase):
                                        "fmi2Terminate", "fmi2Reset"])
 
     def _untyped(self, name: str):
-        """The 100 Hz path's form of an fmi2 function, a ctypes function object of its own that
-        the bound callables call with ctypes objects (the instance as c_void_p, counts as
-        c_size_t, the value arrays): a get or a set has no argument types, so ctypes converts
-        nothing, which halves the cost of the call; fmi2DoStep keeps those of its instance,
-        times and flag (a time is a Python float)."""
+        """The 100 Hz path's form of an fmi2 function: a ctypes function object of its own
+        without argument types, which the bound callables call with ctypes objects only (the
+        instance as c_void_p, counts as c_size_t, the value arrays, doStep's times as
+        c_double objects whose values are set before the call): ctypes converts nothing,
+        which halves the cost of a call."""
         fn = self._fmu.dll[name]            # a new function object on each lookup
         fn.restype = ctypes.c_int
-        if name == "fmi2DoStep":
-            fn.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
         return fn
 
     def _check(self, call: str, status: int, mark: int, t: float | None = None) -> None:
@@ -498,6 +496,7 @@ class FmuUnit(_UnitBase):
         in_vars, src, contiguous = self._layout(buf, in_vars, in_src)
         n_in = len(in_vars)
         c_n_in, c_n_out = ctypes.c_size_t(n_in), ctypes.c_size_t(n_out)
+        c_t, c_h, no_prior = ctypes.c_double(), ctypes.c_double(), ctypes.c_int(1)    # doStep's arguments
         in_vr = (ctypes.c_uint * max(n_in, 1))(*[v.vr for v in in_vars])
         out_vr = (ctypes.c_uint * max(n_out, 1))(*[v.vr for v in out_vars])
         in_np = None
@@ -523,18 +522,25 @@ class FmuUnit(_UnitBase):
                 return fail("fmi2GetReal", st, t) if st > 1 else 0
 
         def do_step(t: float, h: float) -> int:
-            st = dostep(comp, t, h, 1)
+            c_t.value, c_h.value = t, h
+            st = dostep(comp, c_t, c_h, no_prior)
             return fail("doStep", st, t) if st > 1 else 0
 
-        self._keep = (in_vr, out_vr, src, in_np, buf, comp, c_n_in, c_n_out)
-        d_sets, d_gets = self._with_discrete(buf, discrete) if discrete else ([], [])
+        self._keep = (in_vr, out_vr, src, in_np, buf, comp, c_n_in, c_n_out, c_t, c_h, no_prior)
+        d_sets, d_gets, one_in, one_out = self._with_discrete(buf, discrete) if discrete else ([], [], [], [])
         sets, gets = [f for f in [set_in] if f] + d_sets, [f for f in [get_out] if f] + d_gets
+        item, one = memoryview(buf), ctypes.c_size_t(1)
         self.has_inputs = bool(sets)
         self._compose(_chain(sets), do_step, _chain(gets))
         # the Gauss-Seidel step in one function: the 100 Hz path's most frequent call (the
         # same calls as the composition above: Real inputs, Integer and Boolean inputs,
-        # doStep, Real outputs, Integer and Boolean outputs)
+        # doStep, Real outputs, Integer and Boolean outputs; a single signal of a type is
+        # handled here, the others by their primitives)
         unit, entries = self, self.log.entries
+        one_in = [spec for spec in one_in if spec[-1] in d_sets]
+        one_out = [spec for spec in one_out if spec[-1] in d_gets]
+        d_sets = [f for f in d_sets if not any(spec[-1] is f for spec in one_in)]
+        d_gets = [f for f in d_gets if not any(spec[-1] is f for spec in one_out)]
 
         def set_and_step(t: float, h: float) -> int:
             unit._mark = len(entries)
@@ -544,17 +550,31 @@ class FmuUnit(_UnitBase):
                 st = setr(comp, in_vr, c_n_in, in_c)
                 if st > 1:
                     return fail("fmi2SetReal", st, t)
+            for fn, vr, c_vals, c, last, call, _ in one_in:
+                new = item[c]
+                if new != last[0]:                # an input keeps its value until set again
+                    c_vals[0] = int(new)
+                    st = fn(comp, vr, one, c_vals)
+                    if st > 1:
+                        return fail(call, st, t)
+                    last[0] = new
             for f in d_sets:
                 st = f(t)
                 if st > 1:
                     return st
-            st = dostep(comp, t, h, 1)
+            c_t.value, c_h.value = t, h
+            st = dostep(comp, c_t, c_h, no_prior)
             if st > 1:
                 return fail("doStep", st, t)
             if n_out:
                 st = getr(comp, out_vr, c_n_out, out_c)
                 if st > 1:
                     return fail("fmi2GetReal", st, t + h)
+            for fn, vr, c_vals, c, call, _ in one_out:
+                st = fn(comp, vr, one, c_vals)
+                if st > 1:
+                    return fail(call, st, t + h)
+                item[c] = float(c_vals[0])
             for f in d_gets:
                 st = f(t + h)
                 if st > 1:
@@ -567,10 +587,14 @@ class FmuUnit(_UnitBase):
         type's inputs go from the buffer (float64, exact for 32-bit integers) through an
         int array to fmi2SetInteger / fmi2SetBoolean, its outputs from fmi2GetInteger /
         fmi2GetBoolean back into the buffer. A single signal of a type (a flight's mode, an
-        enable) is read and written as one item of the buffer, not through an index."""
+        enable) is read and written as one item of the buffer, not through an index; for
+        those the two lists that follow give what the fused step needs (function, value
+        reference, value array, column, last value set (inputs), call name, primitive)."""
         comp, fail = ctypes.c_void_p(self._comp), self._fail
         sets: list = []
         gets: list = []
+        one_in: list = []
+        one_out: list = []
         keep = [comp]
         item = memoryview(buf)             # one float64 of the buffer, as a Python float
         one = ctypes.c_size_t(1)
@@ -608,6 +632,8 @@ class FmuUnit(_UnitBase):
                     last[0] = new
                     return 0
                 sets.append(set_one if n == 1 else set_kind)
+                if n == 1:
+                    one_in.append((fn, vr, c_vals, int(in_cols[0]), last, call, set_one))
             if out_vars:
                 fn, call = self._untyped(f"fmi2Get{kind}"), f"fmi2Get{kind}"
                 n = len(out_vars)
@@ -631,8 +657,10 @@ class FmuUnit(_UnitBase):
                     item[c] = float(c_vals[0])
                     return 0
                 gets.append(get_one if n == 1 else get_kind)
+                if n == 1:
+                    one_out.append((fn, vr, c_vals, int(out_cols[0]), call, get_one))
         self._keep_discrete = keep
-        return sets, gets
+        return sets, gets, one_in, one_out
 
     # -- teardown ---------------------------------------------------------------
 
