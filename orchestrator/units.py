@@ -537,10 +537,9 @@ class FmuUnit(_UnitBase):
         # doStep, Real outputs, Integer and Boolean outputs; a single signal of a type is
         # handled here, the others by their primitives)
         unit, entries = self, self.log.entries
-        one_in = [spec for spec in one_in if spec[-1] in d_sets]
-        one_out = [spec for spec in one_out if spec[-1] in d_gets]
-        d_sets = [f for f in d_sets if not any(spec[-1] is f for spec in one_in)]
-        d_gets = [f for f in d_gets if not any(spec[-1] is f for spec in one_out)]
+        singles = {spec[-1] for spec in one_in + one_out}
+        d_sets, d_gets = [f for f in d_sets if f not in singles], [f for f in d_gets if f not in singles]
+        one_in, one_out = [spec[:-1] for spec in one_in], [spec[:-1] for spec in one_out]
 
         def set_and_step(t: float, h: float) -> int:
             unit._mark = len(entries)
@@ -550,7 +549,7 @@ class FmuUnit(_UnitBase):
                 st = setr(comp, in_vr, c_n_in, in_c)
                 if st > 1:
                     return fail("fmi2SetReal", st, t)
-            for fn, vr, c_vals, c, last, call, _ in one_in:
+            for fn, vr, c_vals, c, last, call in one_in:
                 new = item[c]
                 if new != last[0]:                # an input keeps its value until set again
                     c_vals[0] = int(new)
@@ -570,7 +569,7 @@ class FmuUnit(_UnitBase):
                 st = getr(comp, out_vr, c_n_out, out_c)
                 if st > 1:
                     return fail("fmi2GetReal", st, t + h)
-            for fn, vr, c_vals, c, call, _ in one_out:
+            for fn, vr, c_vals, c, call in one_out:
                 st = fn(comp, vr, one, c_vals)
                 if st > 1:
                     return fail(call, st, t + h)
