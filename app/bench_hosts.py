@@ -22,7 +22,7 @@ result file included), and the stepping loop's cost is estimated from a second, 
 (the stop time at a tenth, default result file) in each round.
 
 A round's fmpy and in-process figures are the medians of :data:`INNER` runs each in one
-worker process, the kinds in turn. Each round also flies, through fmpy and in-process, the
+worker process, each flight next to its events variant (below), which goes first alternating. Each round also flies, through fmpy and in-process, the
 same flight with the sequencer's switches as ``[[events]]`` of the master (the sequencer FMU left out, its targets' discrete
 inputs set at the same times): the difference of the medians is what the sequencer adds to
 a step. The first round also runs the C host with ``--profile`` (the time of each FMU's
@@ -90,8 +90,8 @@ def events_variant(path: Path):
 
 
 # ----------------------------------------------------------------------------- worker
-#: runs of each kind per worker (alternating; the worker reports their median)
-INNER = 3
+#: runs of each kind per worker (the worker reports their median)
+INNER = 4
 
 
 def worker(scenario: Path, fmus: dict[str, str], standalone: dict[str, str] | None, split: bool) -> dict:
@@ -106,12 +106,14 @@ def worker(scenario: Path, fmus: dict[str, str], standalone: dict[str, str] | No
     classes = build.slave_classes()
     variant = events_variant(scenario)
     out: dict = {"models": models}
-    runs = [("fmpy", scenario, fmus, False), ("fmpy_events", variant, fmus, False),
-            ("in_process", scenario, classes, True), ("in_process_events", variant, classes, True)]
-    if standalone:
-        runs.insert(1, ("fmpy_standalone", scenario, standalone, False))
+    pairs = [(("fmpy", scenario, fmus, False), ("fmpy_events", variant, fmus, False)),
+             (("in_process", scenario, classes, True), ("in_process_events", variant, classes, True))]
     walls: dict[str, list[float]] = {}
-    for _ in range(INNER):
+    for k in range(INNER):
+        # each flight next to its events variant, which of the two goes first alternating
+        runs = [run for pair in pairs for run in (pair if k % 2 == 0 else pair[::-1])]
+        if standalone:
+            runs.append(("fmpy_standalone", scenario, standalone, False))
         for key, sc, resolver, in_process in runs:
             r = run_scenario(sc, resolver=resolver, in_process=in_process, plots=False)
             if r.status != "completed":
