@@ -403,8 +403,8 @@ class QuadfmuSlave(Fmi2Slave):
     # -- gets and sets served in C by quadfmu's loader (quadfmu.fmus.fastpath) --
     def _fmi2_fast_path(self):
         """What the loader needs to serve fmi2Get/Set of Real, Integer and Boolean values in C:
-        ``(values, types, fixed, out0, on_set, ready)`` (see :mod:`quadfmu.fmus.fastpath`), or
-        None when this class overrides a get or set method."""
+        ``(values, types, fixed, out0, on_set, ready, quiet, skipped)`` (see
+        :mod:`quadfmu.fmus.fastpath`), or None when this class overrides a get or set method."""
         if not fastpath.serves_in_c(type(self), QuadfmuSlave):
             return None
         types = b"".join(fastpath.TYPE_CODES[t] for t in self._types)
