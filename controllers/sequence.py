@@ -31,6 +31,7 @@ alone (a step after a restored FMU state gives what it gave the first time).
 """
 from __future__ import annotations
 
+import math
 from bisect import bisect_right
 
 from quadfmu.controllers.position import MODE_ACTIVE, MODES
@@ -59,7 +60,7 @@ class Channel:
             raise ParameterError(f"{name}_t", f"needs {SLOTS} times and {SLOTS} values, got "
                                               f"{len(times)} and {len(values)}")
         self.initial = check(f"{name}0", initial)
-        ts = []
+        ts: list[float] = []
         for i in range(n):
             t = finite(f"{name}_t[{i}]", times[i])
             if ts and not t > ts[-1]:
@@ -81,6 +82,12 @@ class Channel:
         """The value of the last switch with time <= ``limit`` (else the initial value)."""
         i = bisect_right(self.times, limit)
         return self.values[i - 1] if i else self.initial
+
+    def around(self, limit: float) -> tuple[float, float]:
+        """The times of the last switch at or before ``limit`` and of the first after it
+        (-infinity and infinity where there is none): the value is ``at(limit)`` between them."""
+        i = bisect_right(self.times, limit)
+        return (self.times[i - 1] if i else -math.inf), (self.times[i] if i < len(self.times) else math.inf)
 
 
 def _mode(name: str, value) -> int:
@@ -122,6 +129,14 @@ class FlightSequence:
         limit = t + h + h * (self.lead + TOLERANCE)
         self.mode = self._mode.at(limit)
         self.enable = self._enable.at(limit)
+
+    def constant_around(self, limit: float) -> tuple[float, float]:
+        """The times between which the outputs are those at ``limit``: the last switch of
+        either command at or before it and the first after it (a step gives them again when
+        its ``t + h + h * TOLERANCE`` lies in that range, the first included)."""
+        m0, m1 = self._mode.around(limit)
+        e0, e1 = self._enable.around(limit)
+        return max(m0, e0), min(m1, e1)
 
     def state(self) -> tuple:
         return ()

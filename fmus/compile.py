@@ -62,6 +62,7 @@ MODULES = (
     "quadfmu.controllers.reference",
     "quadfmu.controllers.baselines",
     "quadfmu.controllers.cascade",
+    "quadfmu.controllers.sequence",
 )
 #: the package the sources are written for
 PACKAGE = "quadfmu"

@@ -66,9 +66,11 @@ from pythonfmu.enums import Fmi2Causality, Fmi2Initial, Fmi2Status, Fmi2Variabil
 from pythonfmu.variables import Boolean, Integer, Real, String
 
 from quadfmu import __version__
+from quadfmu.fmus import fastpath
 from quadfmu.plant.validation import ParameterError, StepError
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+_INF = math.inf
 _CAST = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 #: the start values of a configured copy of an FMU, under its resources/ (see
 #: QuadfmuSlave._packaged_start_values)
@@ -120,10 +122,12 @@ class QuadfmuSlave(Fmi2Slave):
         vrs = self._real_in_vrs
         self._real_inputs = (itemgetter(*vrs) if len(vrs) > 1 else (lambda store, i=vrs[0]: (store[i],))
                              if vrs else None)
+        self._rejected = [None]      # outputs _publish did not write (one was not finite)
         self._publish = self._output_writer()
         self._call = None            # the model's compute or step, bound to the inputs by name
         self._ahead = bool(self.COMPUTES_AHEAD) and not self.FEEDTHROUGH
         self._step_call = None       # a unit that computes ahead: its model's step
+        self._run = None             # _call and _publish in one function (see _bind_run)
         self.model = None
         self.error = None            # the message that makes this instance refuse to step
         self.time = 0.0
@@ -134,6 +138,7 @@ class QuadfmuSlave(Fmi2Slave):
         self._stale = self._lazy
         self._fresh = False
         self._start_error = self._packaged_start_values()
+        fastpath.announce(self)
 
     # -- declaration -----------------------------------------------------
     def _declare(self, port, causality, variability, initial):
@@ -192,18 +197,25 @@ class QuadfmuSlave(Fmi2Slave):
 
     def _output_writer(self):
         """A function that writes the outputs, read by name from an object (what compute
-        returns, or the model), into the value store in one slice. It is generated from
-        the output table once, so that the 100 Hz path runs no Python loop over the ports."""
+        returns, or the model), into the value store in one slice, when they are all
+        finite; otherwise the store keeps the last outputs and ``_rejected[0]`` holds the
+        new ones (for the refusal's message). It is generated from the output table once,
+        so that the 100 Hz path runs no Python loop over the ports and copies nothing."""
         if not self.OUTPUTS:
             return lambda obj: None
         for port in self.OUTPUTS:
             if not port.name.isidentifier():
                 raise ValueError(f"output port name {port.name!r} is not an identifier")
-        fields = ", ".join(f"*o.{p.name}" if p.size else f"o.{p.name}" for p in self.OUTPUTS)
-        source = f"def publish(o):\n    store[{self._out0}:] = ({fields},)\n"
-        scope = {"store": self._values}
+        source = f"def publish(o):\n{self._write_outputs()}"
+        scope = {"store": self._values, "isfinite": math.isfinite, "rejected": self._rejected}
         exec(compile(source, f"<{type(self).__name__} outputs>", "exec"), scope)
         return scope["publish"]
+
+    def _write_outputs(self) -> str:
+        """The body of ``_publish`` (the outputs read by name from ``o``), as indented source."""
+        fields = ", ".join(f"*o.{p.name}" if p.size else f"o.{p.name}" for p in self.OUTPUTS)
+        return (f"    x = ({fields},)\n    if isfinite(sum(x)):\n        store[{self._out0}:] = x\n"
+                f"    else:\n        rejected[0] = x\n")
 
     def _bind_model(self, name=None):
         """The model's compute (feedthrough) or step method (or the method ``name``), called
@@ -211,6 +223,33 @@ class QuadfmuSlave(Fmi2Slave):
         has them) get the communication point and the step; every other argument named like
         an input port gets that input; the rest keep their defaults. The call is generated
         once from the input table and the method's signature (no per-step loop over the ports)."""
+        method, args = self._model_arguments(name)
+        source = f"def call(t, h):\n    return method({args})\n"
+        scope = {"method": method, "v": self._values}
+        exec(compile(source, f"<{type(self).__name__} inputs>", "exec"), scope)
+        return scope["call"]
+
+    def _bind_run(self):
+        """For a slave that keeps the default ``step`` (``compute``, with feedthrough) and
+        ``_bind_model``: ``run(t, h)``, what those do (the model's call with the inputs by
+        name, then ``_publish``) in one generated function, the 100 Hz path's; else None."""
+        cls = type(self)
+        lazy = self._lazy and not self._ahead      # a unit that computes ahead: its steps' run
+        own = QuadfmuSlave.compute if lazy else QuadfmuSlave.step
+        if (getattr(cls, "compute" if lazy else "step") is not own
+                or cls._bind_model is not QuadfmuSlave._bind_model or not self.OUTPUTS):
+            return None
+        method, args = self._model_arguments("step" if self._ahead else None)
+        result = f"    o = method({args})\n" if lazy or self._ahead else f"    method({args})\n    o = model\n"
+        source = f"def run(t, h):\n{result}{self._write_outputs()}"
+        scope = {"method": method, "v": self._values, "model": self.model, "store": self._values,
+                 "isfinite": math.isfinite, "rejected": self._rejected}
+        exec(compile(source, f"<{type(self).__name__} step>", "exec"), scope)
+        return scope["run"]
+
+    def _model_arguments(self, name=None):
+        """The model's compute or step method (or the method ``name``) and the source of its
+        arguments (see _bind_model)."""
         if name is None:
             name = "initial" if self._ahead else "compute" if self.FEEDTHROUGH else "step"
         method = getattr(self.model, name)
@@ -234,10 +273,7 @@ class QuadfmuSlave(Fmi2Slave):
         if unbound:
             raise TypeError(f"{type(self.model).__name__}.{method.__name__} takes no argument "
                             f"named {sorted(unbound)}")
-        source = f"def call(t, h):\n    return method({', '.join(args)})\n"
-        scope = {"method": method, "v": self._values}
-        exec(compile(source, f"<{type(self).__name__} inputs>", "exec"), scope)
-        return scope["call"]
+        return method, ", ".join(args)
 
     def to_xml(self, model_options=dict()):
         root = super().to_xml(model_options)
@@ -393,6 +429,35 @@ class QuadfmuSlave(Fmi2Slave):
     def set_string(self, vrs, values):
         self._set(vrs, values, "String")
 
+    # -- gets and sets served in C by quadfmu's loader (quadfmu.fmus.fastpath) --
+    def _fmi2_fast_path(self):
+        """What the loader needs to serve fmi2Get/Set of Real, Integer and Boolean values in C:
+        ``(values, types, fixed, out0, on_set, ready, quiet, skipped)`` (see
+        :mod:`quadfmu.fmus.fastpath`), or None when this class overrides a get or set method."""
+        if not fastpath.serves_in_c(type(self), QuadfmuSlave):
+            return None
+        types = b"".join(fastpath.TYPE_CODES[t] for t in self._types)
+        fixed = bytes(i in self._fixed_vrs for i in range(len(self._values)))
+        return (self._values, types, fixed, self._out0, self._fmi2_values_set, self._fmi2_ready,
+                self._fmi2_quiet, self._fmi2_skipped)
+
+    #: a slave whose outputs stay constant between known times defines ``_fmi2_quiet(h)``
+    #: (see :mod:`quadfmu.fmus.fastpath`): the loader then answers the doSteps in between itself
+    _fmi2_quiet = None
+
+    def _fmi2_skipped(self, t_end: float) -> None:
+        """The loader answered the doSteps up to ``t_end`` itself (they changed nothing else)."""
+        self.time = t_end
+
+    def _fmi2_values_set(self):
+        """The loader served sets in C since it last called Python: what a set marks."""
+        self._stale = self._lazy
+
+    def _fmi2_ready(self) -> bool:
+        """Whether a get or set is now a plain read or write of the values: after
+        initialization mode (before it, a controller's outputs follow its inputs)."""
+        return self._initialized
+
     # -- helpers for subclasses ------------------------------------------
     def value(self, name):
         """The value of the FMI variable ``name``."""
@@ -463,32 +528,45 @@ class QuadfmuSlave(Fmi2Slave):
                 return self.vars[i].name, store[i]
         return None
 
+    def _rejected_output(self):
+        """After a step or compute whose outputs ``_publish`` did not write: the name of the
+        first one that is not finite (the store keeps the last outputs), or None when
+        they are all finite and only their sum overflowed (they are written then)."""
+        x, self._rejected[0] = self._rejected[0], None
+        for k, value in enumerate(x):
+            if not math.isfinite(value):
+                return self.vars[self._out0 + k].name
+        self._values[self._out0:] = x
+        return None
+
     def _refresh(self, t):
         """Compute the outputs for the present inputs; False (outputs unchanged, logged
         when ``t`` is a doStep time) when an input is not finite or the model fails."""
-        store = self._values
-        bad = self._nonfinite_input()
-        if bad is not None:
-            if t is not None:
-                self.log(f"{self.instance_name}: input '{bad[0]}' is {bad[1]} at t = {t:.6g} s; "
-                         "step refused", Fmi2Status.error)
-            return False
-        saved = store[self._out0:]
+        take = self._real_inputs
+        if take is not None and not math.isfinite(sum(take(self._values))):
+            bad = self._nonfinite_input()
+            if bad is not None:
+                if t is not None:
+                    self.log(f"{self.instance_name}: input '{bad[0]}' is {bad[1]} at t = {t:.6g} s; "
+                             "step refused", Fmi2Status.error)
+                return False
         try:
-            self.compute()
+            if self._run is not None and not self._ahead:
+                self._run(self.time, 0.0)
+            else:
+                self.compute()
         except Exception:
-            store[self._out0:] = saved
+            self._rejected[0] = None
             when = f"at t = {t:.6g} s " if t is not None else ""
             self.log(f"{self.instance_name}: computing the outputs {when}failed: "
                      f"{traceback.format_exc(limit=3)}", Fmi2Status.error)
             return False
-        if not math.isfinite(sum(store[self._out0:])):
-            bad = next(self.vars[i].name for i in range(self._out0, len(store))
-                       if not math.isfinite(store[i]))
-            store[self._out0:] = saved
-            when = f" at t = {t:.6g} s; step refused" if t is not None else ""
-            self.log(f"{self.instance_name}: output '{bad}' became non-finite{when}", Fmi2Status.error)
-            return False
+        if self._rejected[0] is not None:
+            bad = self._rejected_output()
+            if bad is not None:
+                when = f" at t = {t:.6g} s; step refused" if t is not None else ""
+                self.log(f"{self.instance_name}: output '{bad}' became non-finite{when}", Fmi2Status.error)
+                return False
         self._stale = False
         self._fresh = True
         return True
@@ -526,6 +604,7 @@ class QuadfmuSlave(Fmi2Slave):
             self._call = self._bind_model()
             if self._ahead:
                 self._step_call = self._bind_model("step")
+            self._run = self._bind_run()
             self.start()
         except ParameterError as exc:
             self._not_initialized(f"{self.instance_name}: invalid parameter "
@@ -542,60 +621,61 @@ class QuadfmuSlave(Fmi2Slave):
             self.error = message
 
     def do_step(self, current_time, step_size):
-        if self.error is not None:
-            self.log(self.error, Fmi2Status.error)
-            return False
-        if self.model is None:
-            self.log(f"{self.instance_name}: doStep called before initialization", Fmi2Status.error)
-            return False
-        if not (math.isfinite(step_size) and step_size > 0.0):
-            self.log(f"{self.instance_name}: step size must be positive, got {step_size}", Fmi2Status.error)
-            return False
+        # the 100 Hz path: the checks a step needs (the instance may step, the step size, the
+        # inputs and outputs finite), the model's call and the outputs' one write
+        if self.error is not None or self.model is None or not 0.0 < step_size < _INF:
+            return self._cannot_step(step_size)
         if self._lazy:
-            return self._step_feedthrough(float(current_time), float(step_size))
-        store = self._values
-        bad = self._nonfinite_input()
-        if bad is not None:
-            self.log(f"{self.instance_name}: input '{bad[0]}' is {bad[1]} at "
-                     f"t = {current_time:.6g} s; step refused", Fmi2Status.error)
-            return False
-        saved = store[self._out0:]
+            # a controller: the command for the inputs at t (computed now unless a get
+            # already did for these inputs and this state), then the sample committed
+            t, h = float(current_time), float(step_size)
+            if (self._stale or not self._fresh) and not self._refresh(t):
+                return False
+            try:
+                self.commit(h)
+            except Exception:
+                self.log(f"{self.instance_name}: doStep at t = {t:.6g} s failed: "
+                         f"{traceback.format_exc(limit=3)}", Fmi2Status.error)
+                return False
+            self._fresh = False
+            self.time = t + h
+            return True
+        take = self._real_inputs
+        if take is not None and not math.isfinite(sum(take(self._values))):
+            bad = self._nonfinite_input()
+            if bad is not None:
+                self.log(f"{self.instance_name}: input '{bad[0]}' is {bad[1]} at "
+                         f"t = {current_time:.6g} s; step refused", Fmi2Status.error)
+                return False
         try:
-            self.step(float(current_time), float(step_size))
+            (self._run or self.step)(float(current_time), float(step_size))
         except StepError as exc:
-            store[self._out0:] = saved
+            self._rejected[0] = None
             self.log(f"{self.instance_name}: doStep at t = {current_time:.6g} s refused: {exc}", Fmi2Status.error)
             return False
         except Exception:
-            store[self._out0:] = saved
+            self._rejected[0] = None
             self.log(f"{self.instance_name}: doStep at t = {current_time:.6g} s failed: "
                      f"{traceback.format_exc(limit=3)}", Fmi2Status.error)
             return False
-        if not math.isfinite(sum(store[self._out0:])):
-            for i in range(self._out0, len(store)):
-                if not math.isfinite(store[i]):
-                    bad = self.vars[i].name
-                    store[self._out0:] = saved
-                    self.log(f"{self.instance_name}: output '{bad}' became non-finite at t = "
-                             f"{current_time:.6g} s; step refused", Fmi2Status.error)
-                    return False
+        if self._rejected[0] is not None:
+            bad = self._rejected_output()
+            if bad is not None:
+                self.log(f"{self.instance_name}: output '{bad}' became non-finite at t = "
+                         f"{current_time:.6g} s; step refused", Fmi2Status.error)
+                return False
         self.time = current_time + step_size
         return True
 
-    def _step_feedthrough(self, t, h):
-        """Apply the command for the inputs at t (computed now unless a get already did
-        for these inputs and this state) and commit the sample."""
-        if (self._stale or not self._fresh) and not self._refresh(t):
-            return False
-        try:
-            self.commit(h)
-        except Exception:
-            self.log(f"{self.instance_name}: doStep at t = {t:.6g} s failed: "
-                     f"{traceback.format_exc(limit=3)}", Fmi2Status.error)
-            return False
-        self._fresh = False
-        self.time = t + h
-        return True
+    def _cannot_step(self, step_size):
+        """Refuse a doStep of an instance that may not step, or with a bad step size."""
+        if self.error is not None:
+            self.log(self.error, Fmi2Status.error)
+        elif self.model is None:
+            self.log(f"{self.instance_name}: doStep called before initialization", Fmi2Status.error)
+        else:
+            self.log(f"{self.instance_name}: step size must be positive, got {step_size}", Fmi2Status.error)
+        return False
 
     # -- FMU state ---------------------------------------------------------
     def _get_fmu_state(self):
@@ -615,6 +695,7 @@ class QuadfmuSlave(Fmi2Slave):
                     self._call = self._bind_model()
                     if self._ahead:
                         self._step_call = self._bind_model("step")
+                    self._run = self._bind_run()
                 self.set_model_state(state["model"])
         except Exception as exc:   # a state this FMU cannot take: refuse to step, never fmi2Fatal
             self.model = None

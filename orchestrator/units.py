@@ -413,6 +413,16 @@ class FmuUnit(_UnitBase):
                                        "fmi2EnterInitializationMode", "fmi2ExitInitializationMode",
                                        "fmi2Terminate", "fmi2Reset"])
 
+    def _untyped(self, name: str):
+        """The 100 Hz path's form of an fmi2 function: a ctypes function object of its own
+        without argument types, which the bound callables call with ctypes objects only (the
+        instance as c_void_p, counts as c_size_t, the value arrays, doStep's times as
+        c_double objects whose values are set before the call): ctypes converts nothing,
+        which halves the cost of a call."""
+        fn = self._fmu.dll[name]            # a new function object on each lookup
+        fn.restype = ctypes.c_int
+        return fn
+
     def _check(self, call: str, status: int, mark: int, t: float | None = None) -> None:
         """Raise for a failed call: a returned status above fmi2Warning, or a message
         logged with fmi2Error/fmi2Fatal status during the call (the only way a pythonfmu
@@ -479,12 +489,14 @@ class FmuUnit(_UnitBase):
         memory). When the sources of all inputs form one ascending run of the buffer,
         the input values are passed straight from the buffer as well.
         """
-        comp = self._comp
-        setr, getr, dostep = self._fn["fmi2SetReal"], self._fn["fmi2GetReal"], self._fn["fmi2DoStep"]
+        comp = ctypes.c_void_p(self._comp)
+        setr, getr, dostep = self._untyped("fmi2SetReal"), self._untyped("fmi2GetReal"), self._untyped("fmi2DoStep")
         (in_vars, in_src), n_out, discrete = self._split(in_vars, in_src, out_vars, out_start)
         out_vars = out_vars[:n_out]
         in_vars, src, contiguous = self._layout(buf, in_vars, in_src)
         n_in = len(in_vars)
+        c_n_in, c_n_out = ctypes.c_size_t(n_in), ctypes.c_size_t(n_out)
+        c_t, c_h, no_prior = ctypes.c_double(), ctypes.c_double(), ctypes.c_int(1)    # doStep's arguments
         in_vr = (ctypes.c_uint * max(n_in, 1))(*[v.vr for v in in_vars])
         out_vr = (ctypes.c_uint * max(n_out, 1))(*[v.vr for v in out_vars])
         in_np = None
@@ -494,62 +506,100 @@ class FmuUnit(_UnitBase):
             in_np = np.empty(n_in)                # inputs scattered in the buffer: gathered first
             in_c = (ctypes.c_double * n_in).from_buffer(in_np)
         fail = self._fail
-        take = np.take
 
         set_in = get_out = None
         if n_in:
             def set_in(t: float | None) -> int:
                 if in_np is not None:
-                    take(buf, src, out=in_np)
-                st = setr(comp, in_vr, n_in, in_c)
+                    in_np[:] = buf[src]           # (np.take with out= costs three times as much)
+                st = setr(comp, in_vr, c_n_in, in_c)
                 return fail("fmi2SetReal", st, t) if st > 1 else 0
         if n_out:
             out_c = (ctypes.c_double * n_out).from_buffer(buf[out_start:out_start + n_out])
 
             def get_out(t: float | None) -> int:
-                st = getr(comp, out_vr, n_out, out_c)
+                st = getr(comp, out_vr, c_n_out, out_c)
                 return fail("fmi2GetReal", st, t) if st > 1 else 0
 
         def do_step(t: float, h: float) -> int:
-            st = dostep(comp, t, h, 1)
+            c_t.value, c_h.value = t, h
+            st = dostep(comp, c_t, c_h, no_prior)
             return fail("doStep", st, t) if st > 1 else 0
 
-        self._keep = (in_vr, out_vr, src, in_np, buf)
-        self.has_inputs = n_in > 0
-        if discrete:
-            set_in, get_out = self._with_discrete(buf, discrete, set_in, get_out)
-            self.has_inputs = set_in is not None
-        self._compose(set_in, do_step, get_out)
-        if n_in and n_out and not discrete:
-            # the Gauss-Seidel step of a unit with inputs and outputs, in one function: the
-            # 100 Hz path's most frequent call (the same calls as the composition above)
-            unit, entries = self, self.log.entries
+        self._keep = (in_vr, out_vr, src, in_np, buf, comp, c_n_in, c_n_out, c_t, c_h, no_prior)
+        d_sets, d_gets, one_in, one_out = self._with_discrete(buf, discrete) if discrete else ([], [], [], [])
+        sets, gets = [f for f in [set_in] if f] + d_sets, [f for f in [get_out] if f] + d_gets
+        item, one = memoryview(buf), ctypes.c_size_t(1)
+        self.has_inputs = bool(sets)
+        self._compose(_chain(sets), do_step, _chain(gets))
+        # the Gauss-Seidel step in one function: the 100 Hz path's most frequent call (the
+        # same calls as the composition above: Real inputs, Integer and Boolean inputs,
+        # doStep, Real outputs, Integer and Boolean outputs; a single signal of a type is
+        # handled here, the others by their primitives)
+        unit, entries = self, self.log.entries
+        singles = {spec[-1] for spec in one_in + one_out}
+        d_sets, d_gets = [f for f in d_sets if f not in singles], [f for f in d_gets if f not in singles]
+        one_in, one_out = [spec[:-1] for spec in one_in], [spec[:-1] for spec in one_out]
 
-            def set_and_step(t: float, h: float) -> int:
-                unit._mark = len(entries)
+        def set_and_step(t: float, h: float) -> int:
+            unit._mark = len(entries)
+            if n_in:
                 if in_np is not None:
-                    take(buf, src, out=in_np)
-                st = setr(comp, in_vr, n_in, in_c)
+                    in_np[:] = buf[src]
+                st = setr(comp, in_vr, c_n_in, in_c)
                 if st > 1:
                     return fail("fmi2SetReal", st, t)
-                st = dostep(comp, t, h, 1)
+            for fn, vr, c_vals, c, last, call in one_in:
+                new = item[c]
+                if new != last[0]:                # an input keeps its value until set again
+                    c_vals[0] = int(new)
+                    st = fn(comp, vr, one, c_vals)
+                    if st > 1:
+                        return fail(call, st, t)
+                    last[0] = new
+            for f in d_sets:
+                st = f(t)
                 if st > 1:
-                    return fail("doStep", st, t)
-                st = getr(comp, out_vr, n_out, out_c)
-                return fail("fmi2GetReal", st, t + h) if st > 1 else 0
-            self.set_and_step = set_and_step
+                    return st
+            c_t.value, c_h.value = t, h
+            st = dostep(comp, c_t, c_h, no_prior)
+            if st > 1:
+                return fail("doStep", st, t)
+            if n_out:
+                st = getr(comp, out_vr, c_n_out, out_c)
+                if st > 1:
+                    return fail("fmi2GetReal", st, t + h)
+            for fn, vr, c_vals, c, call in one_out:
+                st = fn(comp, vr, one, c_vals)
+                if st > 1:
+                    return fail(call, st, t + h)
+                item[c] = float(c_vals[0])
+            for f in d_gets:
+                st = f(t + h)
+                if st > 1:
+                    return st
+            return 0
+        self.set_and_step = set_and_step
 
-    def _with_discrete(self, buf: np.ndarray, discrete: dict, set_real, get_real):
-        """The set and get primitives extended with the Integer and Boolean signals: each
+    def _with_discrete(self, buf: np.ndarray, discrete: dict):
+        """The set and get primitives (two lists) of the Integer and Boolean signals: each
         type's inputs go from the buffer (float64, exact for 32-bit integers) through an
         int array to fmi2SetInteger / fmi2SetBoolean, its outputs from fmi2GetInteger /
-        fmi2GetBoolean back into the buffer."""
-        comp, fail = self._comp, self._fail
-        sets, gets = [set_real] if set_real else [], [get_real] if get_real else []
-        keep = []
+        fmi2GetBoolean back into the buffer. A single signal of a type (a flight's mode, an
+        enable) is read and written as one item of the buffer, not through an index; for
+        those the two lists that follow give what the fused step needs (function, value
+        reference, value array, column, last value set (inputs), call name, primitive)."""
+        comp, fail = ctypes.c_void_p(self._comp), self._fail
+        sets: list = []
+        gets: list = []
+        one_in: list = []
+        one_out: list = []
+        keep = [comp]
+        item = memoryview(buf)             # one float64 of the buffer, as a Python float
+        one = ctypes.c_size_t(1)
         for kind, (in_vars, in_cols, out_vars, out_cols) in discrete.items():
             if in_vars:
-                fn, call = self._fn[f"fmi2Set{kind}"], f"fmi2Set{kind}"
+                fn, call = self._untyped(f"fmi2Set{kind}"), f"fmi2Set{kind}"
                 n = len(in_vars)
                 vr = (ctypes.c_uint * n)(*[v.vr for v in in_vars])
                 take = _columns(in_cols)
@@ -558,7 +608,8 @@ class FmuUnit(_UnitBase):
                 last: list = [None]        # what was set last: an input keeps it until set again
                 keep.append((vr, vals, last))
 
-                def set_kind(t, fn=fn, call=call, n=n, vr=vr, take=take, vals=vals, c_vals=c_vals, last=last):
+                def set_kind(t, fn=fn, call=call, n=ctypes.c_size_t(n), vr=vr, take=take, vals=vals, c_vals=c_vals,
+                             last=last):
                     new = buf[take].tolist()
                     if new == last[0]:
                         return 0
@@ -568,9 +619,22 @@ class FmuUnit(_UnitBase):
                         return fail(call, st, t)
                     last[0] = new
                     return 0
-                sets.append(set_kind)
+
+                def set_one(t, fn=fn, call=call, vr=vr, c_vals=c_vals, last=last, c=int(in_cols[0])):
+                    new = item[c]
+                    if new == last[0]:
+                        return 0
+                    c_vals[0] = int(new)
+                    st = fn(comp, vr, one, c_vals)
+                    if st > 1:
+                        return fail(call, st, t)
+                    last[0] = new
+                    return 0
+                sets.append(set_one if n == 1 else set_kind)
+                if n == 1:
+                    one_in.append((fn, vr, c_vals, int(in_cols[0]), last, call, set_one))
             if out_vars:
-                fn, call = self._fn[f"fmi2Get{kind}"], f"fmi2Get{kind}"
+                fn, call = self._untyped(f"fmi2Get{kind}"), f"fmi2Get{kind}"
                 n = len(out_vars)
                 vr = (ctypes.c_uint * n)(*[v.vr for v in out_vars])
                 put = _columns(out_cols)
@@ -578,15 +642,24 @@ class FmuUnit(_UnitBase):
                 c_vals = (ctypes.c_int * n).from_buffer(vals)
                 keep.append((vr, vals))
 
-                def get_kind(t, fn=fn, call=call, n=n, vr=vr, put=put, vals=vals, c_vals=c_vals):
+                def get_kind(t, fn=fn, call=call, n=ctypes.c_size_t(n), vr=vr, put=put, vals=vals, c_vals=c_vals):
                     st = fn(comp, vr, n, c_vals)
                     if st > 1:
                         return fail(call, st, t)
                     buf[put] = vals
                     return 0
-                gets.append(get_kind)
+
+                def get_one(t, fn=fn, call=call, vr=vr, c_vals=c_vals, c=int(out_cols[0])):
+                    st = fn(comp, vr, one, c_vals)
+                    if st > 1:
+                        return fail(call, st, t)
+                    item[c] = float(c_vals[0])
+                    return 0
+                gets.append(get_one if n == 1 else get_kind)
+                if n == 1:
+                    one_out.append((fn, vr, c_vals, int(out_cols[0]), call, get_one))
         self._keep_discrete = keep
-        return _chain(sets), _chain(gets)
+        return sets, gets, one_in, one_out
 
     # -- teardown ---------------------------------------------------------------
 
@@ -767,6 +840,7 @@ class InProcessUnit(_UnitBase):
             return 0
 
         sets, gets = [set_in] if set_in else [], [get_out] if get_out else []
+        item = memoryview(buf)             # one float64 of the buffer, as a Python float
         for kind, (d_in, d_in_cols, d_out, d_out_cols) in discrete.items():
             setter = slave.set_integer if kind == "Integer" else slave.set_boolean
             getter = slave.get_integer if kind == "Integer" else slave.get_boolean
@@ -786,7 +860,21 @@ class InProcessUnit(_UnitBase):
                     if q:
                         unit._drain()
                     return 0
-                sets.append(set_kind)
+
+                def set_one(t, setter=setter, conv=conv, vrs=vrs, last=last, call=f"fmi2Set{kind}",
+                            c=int(d_in_cols[0])):
+                    new = item[c]
+                    if new == last[0]:          # an input keeps its value until set again
+                        return 0
+                    try:
+                        setter(vrs, [conv(new)])
+                    except Exception as e:
+                        return fail_exc(call, e, t)
+                    last[0] = new
+                    if q:
+                        unit._drain()
+                    return 0
+                sets.append(set_one if len(vrs) == 1 else set_kind)
             if d_out:
                 vrs, put = [v.vr for v in d_out], _columns(d_out_cols)
 
@@ -798,7 +886,16 @@ class InProcessUnit(_UnitBase):
                     if q:
                         unit._drain()
                     return 0
-                gets.append(get_kind)
+
+                def get_one(t, getter=getter, vrs=vrs, call=f"fmi2Get{kind}", c=int(d_out_cols[0])):
+                    try:
+                        item[c] = float(getter(vrs)[0])
+                    except Exception as e:
+                        return fail_exc(call, e, t)
+                    if q:
+                        unit._drain()
+                    return 0
+                gets.append(get_one if len(vrs) == 1 else get_kind)
         set_in, get_out = _chain(sets), _chain(gets)
         self.has_inputs = set_in is not None
         self._compose(set_in, do_step, get_out)

@@ -1,9 +1,10 @@
-"""Writes the plan file of the C host (fmi_host.c) for a scenario's system.
+"""Writes the plan file of quadfmu's C host (fmi_host.c) for a scenario's system.
 
 The plan lists, in the host's terms (FMU numbers and value references), what the
 quadfmu orchestrator would do with the scenario: FMUs and their extracted folders,
 start values, recorded signals (the buffer columns) and connections as input <- column,
-each with its type (Real, Integer or Boolean), the stepping and initialization orders,
+each with its type (Real, Integer or Boolean), the columns that hold a value of the
+communication point under Gauss-Seidel (``hold``), the stepping and initialization orders,
 the time grid and the algorithm. The host has no events: a scenario it flies gives its
 timed sequence by an FMU (the sequencer), so a scenario with ``[[events]]`` is refused.
 """
@@ -104,9 +105,15 @@ def write_plan(scenario, resolver, algorithm: str, plan_file: Path, unzip_root: 
         for var in system.record_vars[name]:
             col[f"{name}.{var.name}"] = len(col)
             lines.append(f"record {index[name]} {_TYPE[var.type]} {var.vr} {_enc(f'{name}.{var.name}')}")
-    for link in system.links:
-        lines.append(f"link {index[link.dst_fmu]} {_TYPE[link.dst.type]} {link.dst.vr} "
-                     f"{col[f'{link.src_fmu}.{link.src.name}']}")
+    assert list(col) == list(system.recorded)      # the master's buffer columns
+    # Gauss-Seidel: the columns that hold, during a step, an output without feedthrough of a
+    # unit stepped before its destination at its communication-point value
+    if plan.held is not None:
+        for c, src in zip(plan.held.tolist(), plan.held_from.tolist()):
+            lines.append(f"hold {c} {src}")
+    for name in names:
+        for var, c in plan.inputs[name]:
+            lines.append(f"link {index[name]} {_TYPE[var.type]} {var.vr} {c}")
     recorded = list(system.recorded)
     extra = []
     if followers:
