@@ -195,8 +195,9 @@ class PredictiveCascade:
             p, v, q, w = model.p, model.v, model.q, model.w
             if not math.isfinite(p[0] + p[1] + p[2] + v[0] + v[1] + v[2] + q[0] + q[1] + q[2] + q[3]
                                  + w[0] + w[1] + w[2]):
-                raise StepError("the state predicted for the next point is not finite: the measured "
-                                "state does not follow the commands issued (is a plant in the loop?)")
+                raise StepError("the state predicted for the next point is not finite: the loop has "
+                                "diverged, or the measured state does not follow the commands "
+                                "issued (is a plant in the loop?)")
         if self.preview_steps:
             p_d, v_d, a_d, j_d, s_d, psi_d, psi_d_dot, psi_d_ddot = preview(
                 self.preview_steps * h, p_d, v_d, a_d, j_d, s_d, psi_d, psi_d_dot, psi_d_ddot)

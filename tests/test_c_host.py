@@ -5,7 +5,7 @@ environment (``env -i PATH=/usr/bin:/bin``: no LD_PRELOAD, PYTHONHOME or PYTHONP
 It has no event logic: the lemniscate's arming and mode switches come from the sequencer
 FMU, whose Integer and Boolean outputs it connects like the Real ones. It must reproduce
 our orchestrator (fmpy) bit for bit over the whole lemniscate, run every
-FMU alone and all seven in one process, and exit normally with code 0 every time: the host
+FMU alone and eight in one process (the split loop and the baselines), and exit normally with code 0 every time: the host
 frees its instances, unloads the libraries and returns from main (an abort at exit, 134,
 is a crash even after a complete run). The FMUs' loader is what makes the clean
 environment work; FMUs built without it need the environment of ``quadfmu host-env
@@ -36,6 +36,9 @@ pytestmark = pytest.mark.interop
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 LEMNISCATE = ROOT / "scenarios" / "lemniscate.toml"
+# the split loop (position and attitude controllers as two FMUs): the position controller's
+# baselines follow its instance "position"
+LEMNISCATE_SPLIT = ROOT / "scenarios" / "lemniscate-split.toml"
 CLEAN = {"PATH": "/usr/bin:/bin"}
 BASELINES = ("QuadPositionNested", "QuadPositionComponentwise", "QuadPositionComponentwiseRobust")
 
@@ -132,15 +135,16 @@ def test_each_fmu_alone_exits_0_every_time(host, loaded_fmus, name, tmp_path):
         assert data.shape == (101, len(names) + 1) and np.isfinite(data).all()
 
 
-def test_all_seven_fmus_in_one_process_exit_0_every_time(host, loaded_fmus, fmpy_runs, tmp_path):
-    """The lemniscate's five FMUs plus the three baseline position controllers, which get the
-    same inputs as ours (the sequencer's mode included), for 15 s, five times: exit 0; the lemniscate's signals are
-    fmpy's bit for bit, and each baseline computes the same position error e_p from the same
-    inputs as ours."""
+def test_all_eight_fmus_in_one_process_exit_0_every_time(host, loaded_fmus, tmp_path):
+    """The split lemniscate's five FMUs plus the three baseline position controllers, which get
+    the same inputs as ours (the sequencer's mode included), for 15 s, five times: exit 0; the
+    lemniscate's signals are fmpy's bit for bit, and each baseline computes the same position
+    error e_p from the same inputs as ours."""
     followers = {n: loaded_fmus[n] for n in BASELINES}
-    names = write_plan(LEMNISCATE, loaded_fmus, "gauss-seidel", tmp_path / "plan.txt", tmp_path / "unzip",
+    names = write_plan(LEMNISCATE_SPLIT, loaded_fmus, "gauss-seidel", tmp_path / "plan.txt", tmp_path / "unzip",
                        n_steps=1500, followers=followers)
-    ref = fmpy_runs["gauss-seidel"]
+    ref = run_scenario(LEMNISCATE_SPLIT, resolver=loaded_fmus, algorithm="gauss-seidel", plots=False)
+    assert ref.status == "completed", ref.message
     own = len(ref.names)
     for _ in range(5):
         p = run_host(host, tmp_path / "plan.txt", tmp_path / "out.csv", CLEAN)
@@ -156,11 +160,11 @@ def test_all_seven_fmus_in_one_process_exit_0_every_time(host, loaded_fmus, fmpy
 
 
 def test_valgrind_finds_no_memory_error_up_to_exit(host, loaded_fmus, tmp_path):
-    """All seven FMUs for 5 steps under valgrind memcheck, exit included (pythonfmu's library
+    """All eight FMUs for 5 steps under valgrind memcheck, exit included (pythonfmu's library
     alone reads freed memory in its exit-time destructor; the loader orders it)."""
     valgrind = require_tool("valgrind", "apt-get install valgrind")
     followers = {n: loaded_fmus[n] for n in BASELINES}
-    write_plan(LEMNISCATE, loaded_fmus, "gauss-seidel", tmp_path / "plan.txt", tmp_path / "unzip", n_steps=5,
+    write_plan(LEMNISCATE_SPLIT, loaded_fmus, "gauss-seidel", tmp_path / "plan.txt", tmp_path / "unzip", n_steps=5,
                followers=followers)
     p = subprocess.run([valgrind, "--error-exitcode=99", "--error-limit=no", str(host), str(tmp_path / "plan.txt"),
                         str(tmp_path / "out.csv")], env=CLEAN, capture_output=True, text=True, timeout=300)

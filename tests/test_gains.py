@@ -235,8 +235,12 @@ def test_exact_gains_fly_the_lemniscate_at_200hz_and_diverge_at_100hz():
     res = run_scenario(path, resolver=slave_classes(), in_process=True, plots=False)
     assert res.status == "completed", res.message
     assert all(c.passed for c in res.criteria), [(c.name, c.value) for c in res.criteria if not c.passed]
-    # 100 Hz, first 8 s (the loop closes at 4.5 s): the vehicle leaves the abort guard's 1000 m
+    # 100 Hz, first 8 s (the loop closes at 4.5 s): the attitude loop diverges, the body rates
+    # grow by orders of magnitude until the run stops (the abort guard, a non-finite value, or
+    # the controller refusing a non-finite prediction)
     fast = dataclasses.replace(sc, step_size=0.01, stop_time=8.0)
     res = run_scenario(fast, resolver=slave_classes(), in_process=True, plots=False)
-    assert res.status in ("diverged", "failed") and ("non-finite" in res.message or "diverged" in res.message), \
-        res.message
+    assert res.status in ("diverged", "failed"), res.message
+    assert any(s in res.message for s in ("non-finite", "not finite", "diverged")), res.message
+    w = res.values[:, [res.names.index(f"plant.w_{a}") for a in "xyz"]]
+    assert np.nanmax(np.abs(w)) > 100.0, np.nanmax(np.abs(w))       # rad/s
