@@ -112,6 +112,11 @@ class Plan:
     # before a destination (``held[i]`` copies column ``held_from[i]`` before every step)
     held: np.ndarray | None = None
     held_from: np.ndarray | None = None
+    # connections with a factor and an offset: per destination unit, (buffer columns its
+    # inputs read, the source columns, factors, offsets); those columns follow the held ones
+    # and take factor * source + offset before the unit's inputs are set
+    conversions: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] | None = None
+    extra_columns: int = 0                          # buffer columns past the recorded ones
 
 
 def make_plan(system: ResolvedSystem, algorithm: str) -> Plan:
@@ -125,11 +130,23 @@ def make_plan(system: ResolvedSystem, algorithm: str) -> Plan:
     inputs: dict[str, list[tuple[Variable, int]]] = {n: [] for n in system.fmus}
     at_points = {id(link) for link in exchanged_at_points(system, order)} if algorithm == "gauss-seidel" else set()
     held: dict[int, int] = {}                     # source column -> its held column
+    sources: list[tuple[Any, int]] = []
     for link in system.links:
         c = col[f"{link.src_fmu}.{link.src.name}"]
         if id(link) in at_points:
             c = held.setdefault(c, len(col) + len(held))
+        sources.append((link, c))
+    converted: dict[str, list[tuple[int, int, float, float]]] = {}
+    n_conv = 0
+    for link, c in sources:
+        if link.converts:
+            dst = len(col) + len(held) + n_conv
+            n_conv += 1
+            converted.setdefault(link.dst_fmu, []).append((dst, c, link.factor, link.offset))
+            c = dst
         inputs[link.dst_fmu].append((link.dst, c))
+    conversions = {name: tuple(np.array(x, dtype=np.intp if i < 2 else float) for i, x in enumerate(zip(*rows)))
+                   for name, rows in converted.items()}
     h, t0, n = sc.step_size, sc.start_time, sc.n_steps
     evs = []
     for index, t, sets in system.events:
@@ -150,7 +167,8 @@ def make_plan(system: ResolvedSystem, algorithm: str) -> Plan:
                 events=[(k, fmu, pairs) for k, _, _, fmu, pairs in evs],
                 abort_cols=abort_cols, max_abs=max_abs, n_steps=n,
                 held=np.array(list(held.values()), dtype=np.intp) if held else None,
-                held_from=np.array(list(held), dtype=np.intp) if held else None)
+                held_from=np.array(list(held), dtype=np.intp) if held else None,
+                conversions=conversions or None, extra_columns=len(held) + n_conv)
 
 
 # --------------------------------------------------------------------------- resolution
@@ -231,17 +249,42 @@ def resolve_fmus(scenario: ScenarioSpec, fmus: Mapping[str, FmuSpec], resolver: 
 
 
 def prepare_system(scenario: ScenarioSpec, resolver: Resolver | None = None, in_process: bool = False,
-                   variant: str | None = None, algorithm: str | None = None):
-    """Resolve FMUs and variables and order the units; raises ScenarioError."""
+                   variant: str | None = None, algorithm: str | None = None,
+                   check: Callable[[ResolvedSystem, Mapping[str, tuple[Any, ModelInfo]]], None] | None = None):
+    """Resolve FMUs and variables and order the units; raises ScenarioError. ``check(system,
+    refs)``, an application's own checks of the resolved system, may raise one too."""
     algorithm = algorithm or scenario.algorithm
     if algorithm not in ALGORITHMS:
         raise scenario.error("scenario.algorithm", f"{algorithm!r} is not one of "
                                                    + ", ".join(repr(a) for a in ALGORITHMS))
     fmus = scenario.fmus_for_variant(variant)
     refs = resolve_fmus(scenario, fmus, resolver, in_process)
-    system = resolve_system(scenario, {n: info for n, (_, info) in refs.items()}, variant, fmus)
+    check_model_names(scenario, fmus, {n: info for n, (_, info) in refs.items()}, resolver)
+    system = resolve_system(scenario, {n: info for n, (_, info) in refs.items()}, variant, fmus, algorithm)
+    if check is not None:
+        check(system, refs)
     plan = make_plan(system, algorithm)
     return refs, system, plan
+
+
+def check_model_names(scenario: ScenarioSpec, fmus: Mapping[str, FmuSpec], infos: Mapping[str, ModelInfo],
+                      resolver: Resolver | None) -> None:
+    """A model named in ``models`` (of an FMU, an [[agree]] entry or a metric) must be one the
+    resolver knows or the model of an FMU of the system: a misspelt name would never apply."""
+    in_system = {info.model_name for info in infos.values()}
+    named = [(f"{spec.key}.models.{m}", m) for spec in fmus.values() for m in spec.models]
+    named += [(f"{a.key}.models.{k}", m) for a in scenario.agree + [x for v in scenario.variants.values()
+                                                                    if v.system for x in v.system.agree]
+              for k, m in (a.models or {}).items()]
+    named += [(f"{mt.key}.models.{k}", m) for mt in scenario.metrics.values() for k, m in (mt.models or {}).items()]
+    named = [(key, m) for key, m in named if m not in in_system]
+    if not named or not isinstance(resolver, Mapping):     # the resolver is asked only when needed
+        return
+    known = set(resolver) | in_system
+    for key, m in named:
+        if m not in known:
+            from .reader import _suggest
+            raise scenario.error(key, f"unknown model {m!r} ({_suggest(m, sorted(known))})")
 
 
 # --------------------------------------------------------------------------- running
@@ -305,6 +348,24 @@ def _exchange(units: Mapping[str, Any], order: Sequence[str], gauss_seidel: bool
             _ok(units[name].read_outputs(), units[name])
 
 
+def _convert_inputs(unit: Any, buf: np.ndarray, conversion: tuple[np.ndarray, ...]) -> None:
+    """The unit's calls that set its inputs, preceded by the conversions of its connections
+    with a factor and an offset: buf[dst] = factor * buf[src] + offset."""
+    dst, src, factor, offset = conversion
+    set_inputs, set_and_step = unit.set_inputs, unit.set_and_step
+
+    def convert_and_set() -> int:
+        buf[dst] = buf[src] * factor + offset
+        return set_inputs()
+
+    def convert_set_and_step(t: float, h: float) -> int:
+        buf[dst] = buf[src] * factor + offset
+        return set_and_step(t, h)
+
+    unit.set_inputs = convert_and_set
+    unit.set_and_step = convert_set_and_step
+
+
 def _final_step(units: Mapping[str, Any], plan: Plan, final_units: Sequence[str], buf: np.ndarray,
                 t: float, h: float) -> np.ndarray:
     """The buffer as a step from ``t`` would read it, for the signals sampled at ``t``:
@@ -336,7 +397,7 @@ def _final_step(units: Mapping[str, Any], plan: Plan, final_units: Sequence[str]
         if link.dst_fmu not in final_units:
             j = col.get(f"{link.dst_fmu}.{link.dst.name}")
             if j is not None:
-                out[j] = source[col[f"{link.src_fmu}.{link.src.name}"]]
+                out[j] = source[col[f"{link.src_fmu}.{link.src.name}"]] * link.factor + link.offset
     return out
 
 
@@ -418,7 +479,7 @@ class Session:
         # in doStep)
         final_units = [name for name in system.fmus
                        if any(system.infos[name].has_feedthrough(o) for o in system.infos[name].outputs)]
-        buf = np.zeros(n_sig + (len(plan.held) if plan.held is not None else 0))
+        buf = np.zeros(n_sig + plan.extra_columns)
         # raw[0]: read after initialization; raw[k + 1]: read after step k; one extra row
         # for the step from the last point, which completes the signals sampled at t_N
         raw = np.empty((n + 2, n_sig))
@@ -474,7 +535,8 @@ class Session:
             order=list(plan.order),
             logs={name: list(units[name].log.entries[marks.get(name, 0):]) for name in system.fmus
                   if name in units},
-            exchanged=raw[:filled].copy(), sampled_at_start=at_start, notes=list(system.notes))
+            exchanged=raw[:filled].copy(), sampled_at_start=at_start, notes=list(system.notes),
+            not_applicable=dict(system.not_applicable))
         result.total_s = _time.perf_counter() - t_total
         return result
 
@@ -493,6 +555,8 @@ class Session:
             ins = plan.inputs[name]
             units[name].bind(buf, [v for v, _ in ins], [c for _, c in ins],
                              system.record_vars[name], plan.offsets[name])
+            if plan.conversions and name in plan.conversions:
+                _convert_inputs(units[name], buf, plan.conversions[name])
         # consistent initial values: propagate outputs to inputs in the feedthrough order
         # until nothing changes (one pass settles an acyclic system)
         for name in plan.init_order:
@@ -604,7 +668,7 @@ def _ok(status: int, unit: Unit) -> None:
 def run_scenario(path_or_scenario: str | Path | ScenarioSpec, resolver: Resolver | None = None,
                  out_dir: str | Path | None = None, algorithm: str | None = None,
                  in_process: bool = False, variants: Iterable[str] | None = None,
-                 plots: bool = True) -> RunResult | VariantsResult:
+                 plots: bool = True, check=None) -> RunResult | VariantsResult:
     """Run a scenario (all its variants, if it has any) and evaluate its metrics.
 
     ``resolver`` maps the model names used in [fmus] to .fmu paths (FMI runs) or to
@@ -613,7 +677,8 @@ def run_scenario(path_or_scenario: str | Path | ScenarioSpec, resolver: Resolver
     (each variant's time series in ``out_dir/<variant>/``). Scenario errors raise
     ScenarioError before any FMU is instantiated; failures of FMUs are reported in
     the result (``status``, ``message``, ``failure``) with the records up to the
-    failure.
+    failure. ``check``: an application's checks of each resolved system (see
+    :func:`prepare_system`).
     """
     scenario = path_or_scenario if isinstance(path_or_scenario, ScenarioSpec) else read_scenario(path_or_scenario)
     if algorithm is not None and algorithm not in ALGORITHMS:
@@ -628,7 +693,7 @@ def run_scenario(path_or_scenario: str | Path | ScenarioSpec, resolver: Resolver
 
     if not selected:
         t = _time.perf_counter()
-        refs, system, plan = prepare_system(scenario, resolver, in_process, None, algorithm)
+        refs, system, plan = prepare_system(scenario, resolver, in_process, None, algorithm, check)
         result = run_system(refs, plan, in_process)
         _metrics.evaluate_run(scenario, result)
         result.total_s = _time.perf_counter() - t
@@ -638,7 +703,7 @@ def run_scenario(path_or_scenario: str | Path | ScenarioSpec, resolver: Resolver
         prepared, prep_s = {}, {}
         for v in selected:
             t = _time.perf_counter()
-            prepared[v] = prepare_system(scenario, resolver, in_process, v, algorithm)
+            prepared[v] = prepare_system(scenario, resolver, in_process, v, algorithm, check)
             prep_s[v] = _time.perf_counter() - t
         runs: dict[str, RunResult] = {}
         for v, (refs, system, plan) in prepared.items():

@@ -171,14 +171,19 @@ def compute_metric(spec: MetricSpec, time: np.ndarray, signal: Callable[[str], n
 
 
 def evaluate_metrics(scenario: ScenarioSpec, time: np.ndarray, names: Sequence[str],
-                     values: np.ndarray) -> dict[str, MetricValue]:
+                     values: np.ndarray, not_applicable: Mapping[str, str] | None = None
+                     ) -> dict[str, MetricValue]:
+    """Every metric of the scenario; those in ``not_applicable`` (metric -> why) are n/a: NaN
+    with that note."""
     col = {n: i for i, n in enumerate(names)}
+    not_applicable = not_applicable or {}
 
     def signal(name: str) -> np.ndarray:
         return values[:, col[name]]
 
-    return {name: compute_metric(m, time, signal, scenario.start_time, scenario.stop_time,
-                                 scenario.step_size)
+    return {name: (MetricValue(name, m.kind, [math.nan], False, na=not_applicable[name])
+                   if name in not_applicable else
+                   compute_metric(m, time, signal, scenario.start_time, scenario.stop_time, scenario.step_size))
             for name, m in scenario.metrics.items()}
 
 
@@ -195,6 +200,9 @@ def evaluate_criteria(criteria: Sequence[CriterionSpec], metrics: Mapping[str, M
         if variant is not None and c.variants is not None and variant not in c.variants:
             continue
         m = metrics[c.metric]
+        if m.na:           # the metric does not apply: neither does the criterion (it passes)
+            out.append(CriterionResult(c.name, c.metric, c.op, c.limit, math.nan, True, na=m.na))
+            continue
         comps = m.components
         passed = bool(comps) and all((not math.isnan(v)) and OPS[c.op](v, c.limit) for v in comps)
         value = _worst(comps, c.op) if comps else math.nan
@@ -213,6 +221,10 @@ def evaluate_claims(claims: Sequence[ClaimSpec], metrics: Mapping[str, MetricVal
     out = []
     for c in claims:
         if variant is not None and c.variants is not None and variant not in c.variants:
+            continue
+        if metrics[c.metric].na:
+            out.append(ClaimResult(c.name, c.metric, c.paper, math.nan, math.nan, False, c.op, c.rtol,
+                                   c.source, c.role, c.note, na=metrics[c.metric].na))
             continue
         comps = list(metrics[c.metric].components)
         if c.component is not None:
@@ -238,7 +250,8 @@ def evaluate_claims(claims: Sequence[ClaimSpec], metrics: Mapping[str, MetricVal
 
 def evaluate_run(scenario: ScenarioSpec, result: RunResult) -> None:
     """Fill a RunResult's metrics, criteria, claims and passed flag (the claims never enter it)."""
-    result.metrics = evaluate_metrics(scenario, result.time, result.names, result.values)
+    result.metrics = evaluate_metrics(scenario, result.time, result.names, result.values,
+                                      result.not_applicable)
     result.criteria = evaluate_criteria(scenario.criteria, result.metrics, result.variant)
     result.claims = evaluate_claims(scenario.claims, result.metrics, result.variant)
     result.passed = result.status == "completed" and all(c.passed for c in result.criteria)
@@ -250,6 +263,12 @@ def evaluate_comparisons(scenario: ScenarioSpec, runs: Mapping[str, RunResult]) 
         if c.variant not in runs or any(a not in runs for a in c.against):
             continue
         mine = runs[c.variant].metrics[c.metric]
+        na = next((runs[v].metrics[c.metric].na for v in [c.variant, *c.against] if runs[v].metrics[c.metric].na), "")
+        if na:             # a metric that does not apply to one of the systems compared
+            out.append(ComparisonResult(c.name, c.metric, c.variant, c.op, mine.value,
+                                        {a: runs[a].metrics[c.metric].value for a in c.against}, True,
+                                        f"{na} (not compared)"))
+            continue
         passed = True
         notes = []
         against = {}

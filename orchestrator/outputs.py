@@ -164,6 +164,9 @@ def _criteria_table(criteria: Sequence[CriterionResult], indent: str = "") -> li
     w = max(len(c.name) for c in criteria)
     lines = []
     for c in criteria:
+        if c.na:
+            lines.append(f"{indent}{c.name:<{w}}  {'n/a':>12} {c.op:>2} {_fmt(c.limit):<12} n/a ({c.na})")
+            continue
         lines.append(f"{indent}{c.name:<{w}}  {_fmt(c.value):>12} {c.op:>2} {_fmt(c.limit):<12} "
                      f"{'PASS' if c.passed else 'FAIL'}")
     return lines
@@ -230,7 +233,7 @@ def format_summary(scenario: ScenarioSpec, out: RunResult | VariantsResult) -> s
         lines += _criteria_table(out.criteria, "  ")
         if not out.criteria:
             for name, m in out.metrics.items():
-                lines.append(f"  {name} = {_fmt(m.value)}")
+                lines.append(f"  {name} = {'n/a' if m.na else _fmt(m.value)}")
         lines += _claims_table(getattr(out, "claims", []), "  ")
         lines.append("PASSED" if out.passed else "FAILED")
         return "\n".join(lines)
@@ -246,7 +249,8 @@ def format_summary(scenario: ScenarioSpec, out: RunResult | VariantsResult) -> s
         crit = "PASS" if all(c.passed for c in r.criteria) else "FAIL"
         if not r.criteria:
             crit = "-"
-        rows.append([name, r.status] + [_fmt(r.metrics[m].value) for m in metric_names] + [crit])
+        rows.append([name, r.status] + ["n/a" if r.metrics[m].na else _fmt(r.metrics[m].value)
+                                         for m in metric_names] + [crit])
     widths = [max(len(str(x)) for x in col) for col in zip(header, *rows)]
     lines.append(f"{scenario.name}: {len(runs)} variants")
     lines.append("  " + "  ".join(str(h).ljust(w) for h, w in zip(header, widths)))

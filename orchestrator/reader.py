@@ -480,6 +480,8 @@ def _parse_connections(top: _Table, refs: _References) -> list[ConnectionSpec]:
         src = ct.string("from")
         dst = ct.string("to")
         match = ct.string("match", None, choices=("name",))
+        factor = ct.number("factor", 1.0)
+        offset = ct.number("offset", 0.0)
         if match is None:
             for k, s in (("from", src), ("to", dst)):
                 f, v = split_signal(s)
@@ -487,9 +489,9 @@ def _parse_connections(top: _Table, refs: _References) -> list[ConnectionSpec]:
                     raise ct.err(k, f"expected 'fmu.variable', got {s!r} "
                                     "(connect whole FMUs with match = \"name\")")
                 refs.fmu(ct.sub(k), f)
-            ct.done(("from", "to"))
+            ct.done(("from", "to", "factor", "offset"))
             (ff, fv), (tf, tv) = split_signal(src), split_signal(dst)
-            connections.append(ConnectionSpec(i, ff, tf, fv, tv))
+            connections.append(ConnectionSpec(i, ff, tf, fv, tv, factor=factor, offset=offset))
         else:
             for k, s in (("from", src), ("to", dst)):
                 if "." in s:
@@ -498,8 +500,9 @@ def _parse_connections(top: _Table, refs: _References) -> list[ConnectionSpec]:
             pf = ct.string("prefix_from", "")
             pt = ct.string("prefix_to", "")
             exclude = ct.strings("exclude", [], nonempty=False)
-            ct.done(("from", "to", "match", "prefix_from", "prefix_to", "exclude"))
-            connections.append(ConnectionSpec(i, src, dst, None, None, match, pf, pt, tuple(exclude)))
+            ct.done(("from", "to", "match", "prefix_from", "prefix_to", "exclude", "factor", "offset"))
+            connections.append(ConnectionSpec(i, src, dst, None, None, match, pf, pt, tuple(exclude),
+                                              factor, offset))
     return connections
 
 
@@ -548,7 +551,7 @@ def _parse_metrics(top: _Table, refs: _References, run: _Run) -> dict[str, Metri
         return metrics
     mt = top.table("metrics")
     for mname in mt.data:
-        m = _parse_metric(mt.table(mname), mname, run.start, run.stop, run.step)
+        m = _parse_metric(mt.table(mname), mname, run.start, run.stop, run.step, refs)
         if mname in RESERVED_RESULT_KEYS:
             raise mt.err(mname, f"{mname!r} is a reserved key of metrics.json; choose another name")
         for s in m.referenced_signals():
@@ -645,8 +648,9 @@ def _parse_agree(top: _Table, refs: _References) -> list[AgreeSpec]:
         rtol = at.number("rtol", 0.0)
         if rtol < 0:
             raise at.err("rtol", f"must be >= 0, got {rtol:g}")
-        at.done(("variables", "note", "rtol"))
-        agree.append(AgreeSpec(i, variables, note, rtol))
+        models = _parse_models(at, refs)
+        at.done(("variables", "note", "rtol", "models"))
+        agree.append(AgreeSpec(i, variables, note, rtol, models))
     return agree
 
 
@@ -704,9 +708,50 @@ def _parse_fmu(ft: _Table, key: str, base_dir: Path) -> FmuSpec:
         raise ft.err("fmu", "must name a model or an .fmu file")
     params = _parse_parameters(ft)
     files = _parse_files(ft, base_dir, params)
-    ft.done(("fmu", "parameters", "files"))
+    models = _parse_conditional(ft, "models", None)
+    algorithms = _parse_conditional(ft, "algorithms", ALGORITHMS)
+    feedthrough = ft.boolean("feedthrough", None)
+    slot = ft.string("slot", None)
+    if slot is not None and not slot.strip():
+        raise ft.err("slot", "must name a slot")
+    ft.done(("fmu", "parameters", "files", "models", "algorithms", "feedthrough", "slot"))
     return FmuSpec(name=key, fmu=fmu, parameters=params, key=ft.key, base_dir=base_dir,
-                   files=frozenset(files))
+                   files=frozenset(files), models=models, algorithms=algorithms,
+                   feedthrough=feedthrough, slot=slot)
+
+
+def _parse_conditional(ft: _Table, name: str, choices: Sequence[str] | None) -> dict[str, dict[str, Any]]:
+    """``models.<model>.parameters`` or ``algorithms.<algorithm>.parameters``: start values
+    that apply only where the FMU is that model, or when the run has that algorithm."""
+    out: dict[str, dict[str, Any]] = {}
+    if name not in ft.data:
+        return out
+    tt = ft.table(name)
+    for cond in tt.data:
+        if choices is not None and cond not in choices:
+            raise tt.err(cond, f"{cond!r} is not one of " + ", ".join(repr(c) for c in choices))
+        if not cond.strip():
+            raise tt.err(cond, "must name a model")
+        one = tt.table(cond)
+        out[cond] = _parse_parameters(one)
+        one.done(("parameters",))
+    return out
+
+
+def _parse_models(table: _Table, refs: "_References") -> dict[str, str] | None:
+    """``models = { fmu key = "model name" }``: the models an entry was written for."""
+    if "models" not in table.data:
+        return None
+    mt = table.table("models")
+    out: dict[str, str] = {}
+    for k, v in mt.data.items():
+        refs.fmu(mt.sub(k), k)
+        if not isinstance(v, str) or not v.strip():
+            raise mt.err(k, f"expected a model name, got {_type_name(v)}")
+        out[k] = v
+    if not out:
+        raise mt.err(None, "must name at least one FMU and its model")
+    return out
 
 
 def _parse_files(ft: _Table, base_dir: Path, params: dict[str, Any]) -> list[str]:
@@ -764,7 +809,8 @@ def _parse_window(mt: _Table, start: float, stop: float, step: float) -> tuple[f
     return (out[0], out[1])
 
 
-def _parse_metric(mt: _Table, name: str, start: float, stop: float, step: float) -> MetricSpec:
+def _parse_metric(mt: _Table, name: str, start: float, stop: float, step: float,
+                  refs: "_References") -> MetricSpec:
     kind = mt.string("kind", choices=METRIC_KINDS)
     if kind == "value":                  # numbers written beside the computed metrics
         values = mt.strings_or_numbers("values")
@@ -799,9 +845,10 @@ def _parse_metric(mt: _Table, name: str, start: float, stop: float, step: float)
     elif threshold is not None:
         raise mt.err("threshold", f"only used by kind = \"settle_time\", not {kind!r}")
     wrap = mt.boolean("wrap", False)
-    mt.done(("kind", "signals", "minus", "divide", "reduce", "window", "threshold", "wrap"))
+    models = _parse_models(mt, refs)
+    mt.done(("kind", "signals", "minus", "divide", "reduce", "window", "threshold", "wrap", "models"))
     return MetricSpec(name=name, kind=kind, signals=signals, minus=minus, divide=divide,
-                      reduce=reduce, window=window, threshold=threshold, wrap=wrap)
+                      reduce=reduce, window=window, threshold=threshold, wrap=wrap, models=models)
 
 
 def _parse_plot(pt: _Table, index: int) -> PlotSpec:

@@ -4,6 +4,7 @@ the recorded signals are chosen. Problems are :class:`ScenarioError` lines namin
 file and the key."""
 from __future__ import annotations
 
+import dataclasses
 import difflib
 from dataclasses import dataclass, field
 from typing import Any, Iterable, Mapping
@@ -119,6 +120,12 @@ class Link:
     dst: Variable
     dst_fmu: str
     feedthrough: bool          # the source output depends directly on an input
+    factor: float = 1.0        # the input takes factor * output + offset
+    offset: float = 0.0
+
+    @property
+    def converts(self) -> bool:
+        return self.factor != 1.0 or self.offset != 0.0
 
 
 @dataclass
@@ -134,6 +141,10 @@ class ResolvedSystem:
     record_vars: dict[str, list[Variable]]   # fmu -> variables read after each step (Real first,
                                              # then Integer, then Boolean)
     notes: list[str] = field(default_factory=list)   # [[agree]] entries whose values differ
+    # metrics that do not apply to this system (written for other models, whose signals
+    # these FMUs lack): metric -> why
+    not_applicable: dict[str, str] = field(default_factory=dict)
+    algorithm: str | None = None   # the algorithm the start values were chosen for
 
 
 def _typed_value(file: str, key: str, var: Variable, value: Any, fmu: str) -> Any:
@@ -180,19 +191,46 @@ def _unknown_variable(file: str, key: str, fmu: str, var: str, info: ModelInfo,
 
 def resolve_system(scenario: ScenarioSpec, infos: Mapping[str, ModelInfo],
                    variant: str | None = None,
-                   fmus: Mapping[str, FmuSpec] | None = None) -> ResolvedSystem:
-    """Check every variable reference against the FMUs' model descriptions: start values,
-    connections, events, recorded signals and [[agree]], in this order."""
+                   fmus: Mapping[str, FmuSpec] | None = None,
+                   algorithm: str | None = None) -> ResolvedSystem:
+    """Check every variable reference against the FMUs' model descriptions: start values
+    (those of ``algorithm`` too), connections, events, recorded signals and [[agree]], in
+    this order. A ``feedthrough`` given to an FMU replaces its output dependencies."""
     fmus = dict(fmus) if fmus is not None else scenario.fmus_for_variant(variant)
-    r = _Resolver(scenario, infos, variant, fmus)
+    infos = {name: with_feedthrough(scenario, fmus[name], info) if name in fmus else info
+             for name, info in infos.items()}
+    r = _Resolver(scenario, infos, variant, fmus, algorithm)
     parameters = r.parameters()
     links, into = r.links()
     events = r.events(into)
-    record_vars, recorded = r.recorded(links)
+    not_applicable = r.not_applicable()
+    record_vars, recorded = r.recorded(links, not_applicable)
     notes = r.agree_notes(parameters)
     return ResolvedSystem(scenario=scenario, variant=variant, fmus=fmus, infos=dict(infos),
                           links=links, parameters=parameters, events=events,
-                          recorded=recorded, record_vars=record_vars, notes=notes)
+                          recorded=recorded, record_vars=record_vars, notes=notes,
+                          not_applicable=not_applicable, algorithm=algorithm)
+
+
+def with_feedthrough(scenario: ScenarioSpec, spec: FmuSpec, info: ModelInfo) -> ModelInfo:
+    """The model info with the scenario's ``feedthrough`` for the FMU: False, no output
+    depends directly on an input (refused where the model description declares such a
+    dependency); True, every output on every input."""
+    if spec.feedthrough is None:
+        return info
+    if spec.feedthrough:
+        deps: dict[str, tuple[str, ...] | None] = {o: None for o in info.dependencies}
+    else:
+        for out, d in info.dependencies.items():
+            through = [x for x in (d or ()) if x in info.variables and info.variables[x].causality == "input"]
+            if through:
+                shown = ", ".join(through[:5]) + (", ..." if len(through) > 5 else "")
+                raise scenario.error(f"{spec.key}.feedthrough",
+                                     f"'{spec.name}.{out}' depends on the input(s) {shown} by its model "
+                                     "description (ModelStructure/Outputs): feedthrough = false "
+                                     "contradicts it")
+        deps = {o: () for o in info.dependencies}
+    return dataclasses.replace(info, dependencies=deps)
 
 
 def _article(word: str) -> str:
@@ -203,13 +241,18 @@ class _Resolver:
     """The checks of :func:`resolve_system`, one method per part of the scenario."""
 
     def __init__(self, scenario: ScenarioSpec, infos: Mapping[str, ModelInfo], variant: str | None,
-                 fmus: Mapping[str, FmuSpec]):
+                 fmus: Mapping[str, FmuSpec], algorithm: str | None = None):
         self.scenario = scenario
         self.file = scenario.file
         self.infos = infos
         self.variant = variant
         self.fmus = fmus
+        self.algorithm = algorithm
         self.where = f" in variant '{variant}'" if variant else ""
+
+    def is_model(self, models: Mapping[str, str] | None) -> bool:
+        """True when each FMU named in ``models`` is that model (or nothing is named)."""
+        return all(self.infos[k].model_name == m for k, m in (models or {}).items())
 
     def error(self, key: str, message: str) -> ScenarioError:
         return ScenarioError(self.file, key, message)
@@ -223,19 +266,25 @@ class _Resolver:
 
     # ------------------------------------------------------------------ start values
     def parameters(self) -> dict[str, list[tuple[Variable, Any]]]:
+        """The start values of each FMU: its parameters, those for its model (``models``)
+        and those for the run's algorithm (``algorithms``)."""
         parameters: dict[str, list[tuple[Variable, Any]]] = {}
         for name, spec in self.fmus.items():
-            have = self.infos[name].variables
-            parameters[name] = [self.start_value(name, spec, pname, value)
-                                for pname, value in spec.parameters.items()
+            info = self.infos[name]
+            have = info.variables
+            given = spec.parameters_for(info.model_name, self.algorithm)
+            parameters[name] = [self.start_value(name, spec, pname, value, key)
+                                for pname, (value, key) in given.items()
                                 if pname in have or pname not in spec.optional]
         return parameters
 
-    def start_value(self, name: str, spec: FmuSpec, pname: str, value: Any) -> tuple[Variable, Any]:
+    def start_value(self, name: str, spec: FmuSpec, pname: str, value: Any,
+                    key: str | None = None) -> tuple[Variable, Any]:
         variant, where = self.variant, self.where
         group = "files" if pname in spec.files else "parameters"
-        key = f"fmus.{name}.{group}.{pname}"
-        if variant and pname in self.scenario.variants[variant].fmus.get(name, {}).get("parameters", {}):
+        key = key or f"fmus.{name}.{group}.{pname}"
+        if variant and pname in self.scenario.variants[variant].fmus.get(name, {}).get("parameters", {}) \
+                and key.endswith(f".{group}.{pname}") and ".models." not in key and ".algorithms." not in key:
             key = f"variants.{variant}.fmus.{name}.{group}.{pname}"
         v = self.lookup(key, name, pname, ("parameter", "input"))
         if v.causality not in ("parameter", "input"):
@@ -252,7 +301,7 @@ class _Resolver:
         into: dict[tuple[str, str], Link] = {}
         for c in self.scenario.connections_for_variant(self.variant):
             for key, sf, sv, tf, tv in self.connection_pairs(c):
-                link = self.link(key, sf, sv, tf, tv, into)
+                link = self.link(key, sf, sv, tf, tv, into, c.factor, c.offset)
                 into[(tf, tv.name)] = link
                 links.append(link)
         return links, into
@@ -286,7 +335,7 @@ class _Resolver:
         return pairs
 
     def link(self, key: str, sf: str, sv: Variable, tf: str, tv: Variable,
-             into: Mapping[tuple[str, str], Link]) -> Link:
+             into: Mapping[tuple[str, str], Link], factor: float = 1.0, offset: float = 0.0) -> Link:
         where = self.where
         for fmu, var, side, want in ((sf, sv, "from", "output"), (tf, tv, "to", "input")):
             if var.causality != want:
@@ -305,8 +354,12 @@ class _Resolver:
         if prev is not None:
             raise self.error(f"{key}.to", f"input '{tf}.{tv.name}' is already connected from "
                                           f"'{prev.src_fmu}.{prev.src.name}' ({prev.key})")
+        if (factor != 1.0 or offset != 0.0) and sv.type != "Real":
+            raise self.error(f"{key}.{'factor' if factor != 1.0 else 'offset'}",
+                             f"'{sf}.{sv.name}' is {sv.type}{where}; a factor and an offset apply to "
+                             "Real connections only (as SSP's LinearTransformation)")
         return Link(key=key, src=sv, src_fmu=sf, dst=tv, dst_fmu=tf,
-                    feedthrough=self.infos[sf].has_feedthrough(sv.name))
+                    feedthrough=self.infos[sf].has_feedthrough(sv.name), factor=factor, offset=offset)
 
     # ------------------------------------------------------------------ events
     def events(self, into: Mapping[tuple[str, str], Link]
@@ -338,10 +391,31 @@ class _Resolver:
         return (fmu, v, _typed_value(self.file, key, v, value, fmu))
 
     # ------------------------------------------------------------------ recorded signals
-    def recorded(self, links: Iterable[Link]) -> tuple[dict[str, list[Variable]], list[str]]:
+    def not_applicable(self) -> dict[str, str]:
+        """The metrics written for other models (``models``) whose signals these FMUs lack:
+        metric -> why it does not apply."""
+        out = {}
+        for m in self.scenario.metrics.values():
+            if self.is_model(m.models):
+                continue
+            lacking = []
+            for s in m.referenced_signals():
+                fmu, var = split_signal(s)
+                if var not in self.infos[fmu].variables and s not in lacking:
+                    lacking.append(s)
+            if lacking:
+                written = ", ".join(f"{k} = {v}" for k, v in m.models.items())
+                have = ", ".join(f"{k} is {self.infos[k].model_name}" for k in m.models)
+                out[m.name] = (f"n/a: {', '.join(lacking)} not in the system{self.where} (written for "
+                               f"{written}; {have})")
+        return out
+
+    def recorded(self, links: Iterable[Link], skip: Iterable[str] = ()) -> tuple[dict[str, list[Variable]], list[str]]:
         """The variables read after each step, grouped per FMU in model-description order
-        (Real first, then Integer, then Boolean), and their names "fmu.var" in that order."""
+        (Real first, then Integer, then Boolean), and their names "fmu.var" in that order;
+        the metrics in ``skip`` (not applicable) are left out."""
         sc = self.scenario
+        skip = set(skip)
         wanted: dict[str, set[str]] = {name: set() for name in self.fmus}
         for link in links:
             wanted[link.src_fmu].add(link.src.name)
@@ -351,6 +425,8 @@ class _Resolver:
             for j, s in enumerate(sc.abort.signals):
                 self.want(wanted, f"abort.signals[{j}]", s)
         for m in sc.metrics.values():
+            if m.name in skip:
+                continue
             for s in m.referenced_signals():
                 self.want(wanted, m.key, s)
         for p in sc.plots:
@@ -385,6 +461,8 @@ class _Resolver:
         set here, else their start values)."""
         notes = []
         for a in self.scenario.agree_for_variant(self.variant):
+            if not self.is_model(a.models):
+                continue
             values = []
             for j, sig in enumerate(a.variables):
                 fmu, var = split_signal(sig)

@@ -66,6 +66,7 @@ class MetricValue:
     vector: bool                     # reported as a list
     labels: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    na: str = ""          # why the metric does not apply to the system (then its value is NaN)
 
     @property
     def value(self) -> float | list[float]:
@@ -78,14 +79,17 @@ class MetricValue:
 
     def json_notes(self) -> list[str]:
         out = list(self.notes)
+        if self.na:
+            return out + [self.na]
         for i, c in enumerate(self.components):
             if not math.isfinite(c):
                 out.append(f"{self._prefix(i)}value is {_describe(c)}, written as null")
         return out
 
     def json_flags(self) -> str | list[str | None] | None:
-        """None when every component is finite; else "+inf"/"-inf"/"nan" (per component)."""
-        if all(math.isfinite(c) for c in self.components):
+        """None when every component is finite (or the metric is n/a); else "+inf"/"-inf"/"nan"
+        (per component)."""
+        if self.na or all(math.isfinite(c) for c in self.components):
             return None
         flags = [None if math.isfinite(c) else _describe(c) for c in self.components]
         return flags if self.vector else flags[0]
@@ -106,11 +110,14 @@ class CriterionResult:
     value: float
     passed: bool
     note: str = ""
+    na: str = ""          # why the criterion does not apply (its metric is n/a); it then passes
 
     def as_dict(self) -> dict[str, Any]:
         d = {"name": self.name, "metric": self.metric, "value": json_number(self.value),
              "op": self.op, "limit": json_number(self.limit) if math.isfinite(self.limit) else str(self.limit),
              "passed": self.passed}
+        if self.na:
+            d["na"] = self.na
         if self.note:
             d["note"] = self.note
         return d
@@ -131,10 +138,11 @@ class ClaimResult:
     source: str = ""
     role: str = "prediction"
     note: str = ""
+    na: str = ""          # why the claim does not apply (its metric is n/a)
 
     @property
     def verdict(self) -> str:
-        return "agrees" if self.agrees else "differs"
+        return "n/a" if self.na else "agrees" if self.agrees else "differs"
 
     def as_dict(self) -> dict[str, Any]:
         def js(v):
@@ -148,6 +156,8 @@ class ClaimResult:
             d["rtol"] = self.rtol
         if self.source:
             d["source"] = self.source
+        if self.na:
+            d["na"] = self.na
         if self.note:
             d["note"] = self.note
         return d
@@ -201,6 +211,8 @@ class RunResult:
     claims: list[ClaimResult] = field(default_factory=list)   # never part of ``passed``
     passed: bool = False
     notes: list[str] = field(default_factory=list)             # scenario [[agree]] notes
+    # metrics that do not apply to the system flown (metric -> why; ResolvedSystem.not_applicable)
+    not_applicable: dict[str, str] = field(default_factory=dict)
     # the buffer as read after initialization (row 0) and after each step (row k + 1):
     # what the connections carried; ``values`` is its time-aligned form (align_rows)
     exchanged: np.ndarray | None = None

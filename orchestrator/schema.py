@@ -41,6 +41,16 @@ Every key, with an example value (times in seconds; "optional" keys may be left 
     files = { table_file = "path.csv" }        # optional: String start values that name
                                    # files, relative to the scenario file, passed as absolute
                                    # paths (see Files below)
+    slot = "plant"                 # optional: the place the FMU takes in the application's
+                                   # system (see Models, algorithms and slots below)
+    feedthrough = false            # optional: no output depends directly on an input (for an
+                                   # FMU that declares no ModelStructure/Outputs dependencies)
+
+    [fmus.plant.models.QuadPlant]  # optional: start values only where this FMU is the model
+    parameters = { substeps = 4 }  # QuadPlant (its modelName), checked there as any other
+
+    [fmus.plant.algorithms.jacobi] # optional: start values only for runs of this algorithm
+    parameters = { substeps = 8 }  # ("gauss-seidel" or "jacobi"), over the others
 
     [fmus.reference]
     fmu = "QuadReference"
@@ -51,6 +61,8 @@ Every key, with an example value (times in seconds; "optional" keys may be left 
     [[connections]]                # one scalar connection, output -> input (Real, Integer or
     from = "plant.p_x"             # Boolean, the same type at both ends)
     to = "position.p_x"
+    factor = -1.0                  # optional, Real only: the input takes factor * output +
+    offset = 0.0                   # offset (SSP's LinearTransformation); default 1 and 0
 
     [[connections]]                # every output P+X of `from` to the input Q+X of `to`
     from = "reference"
@@ -59,6 +71,8 @@ Every key, with an example value (times in seconds; "optional" keys may be left 
     prefix_from = ""               # P, optional
     prefix_to = ""                 # Q, optional
     exclude = ["psi_d_ddot"]       # optional, output or input names
+    factor = 1.0                   # optional: on every pair, as above
+    offset = 0.0
 
     [[events]]                     # set inputs (not connected) or tunable parameters at the
     time = 4.5                     # communication point of `time`
@@ -91,6 +105,8 @@ Every key, with an example value (times in seconds; "optional" keys may be left 
     window = [12.0, "end"]
     threshold = 0.1                # settle_time only: the bound |v| enters and stays below
     wrap = true                    # optional: wrap the difference to (-pi, pi]
+    models = { plant = "QuadPlant" }   # optional: written for these models; where another
+                                   # model lacks a signal, the metric is n/a (see below)
 
     [metrics.published_rmse_m]     # kind = "value": numbers written beside the computed
     kind = "value"                 # metrics (no signals), e.g. a published figure
@@ -167,6 +183,7 @@ Every key, with an example value (times in seconds; "optional" keys may be left 
     variables = ["plant.m", "position.m"]   # two or more variables with start values
     note = "the controller assumes another mass than the plant has"   # optional
     rtol = 0.0                     # optional relative tolerance for numbers
+    models = { plant = "QuadPlant" }   # optional: only where these FMUs are these models
 
     [sweep]                        # optional: a design of runs for quadfmu sweep (its grammar:
     samples = 10                   # orchestrator/README.md, "Sweeps"); a single run ignores it
@@ -227,6 +244,58 @@ the output folder, so what was flown can be read in one place. A scenario that e
 inherits its ``[sweep]`` table, merged key by key like any table (``sweep = { remove = true }``
 drops it).
 
+Models, algorithms and slots
+----------------------------
+
+A system is written for its FMUs, and an FMU of another model may take one's place: a
+variant's ``fmus.KEY.fmu``, a scenario that extends another and names another ``fmu``, or
+``quadfmu.Scenario.swap``. What is said for one model only says so with ``models``, so
+that another model in that place is not asked for variables it does not have, while a
+misspelt name is still an error where the entry applies:
+
+* ``[fmus.KEY.models.MODEL]`` ``parameters``: start values set only where the FMU ``KEY``
+  is the model ``MODEL`` (the ``modelName`` of its model description), checked there as
+  any other start value and left out elsewhere. The FMU's own ``parameters`` apply to any
+  model in its place.
+* ``[[agree]]`` with ``models = { KEY = "MODEL", ... }``: the entry applies only where each
+  of these FMUs is that model.
+* ``[metrics.NAME]`` with ``models``: where the FMUs are those models the metric's signals
+  are checked as any other; where another model is in a place and lacks one of them, the
+  metric is n/a: its value is NaN with the note ``n/a: plant.on_ground not in the system
+  (written for plant = QuadPlant; plant is ...)``, and a criterion, claim or comparison on
+  it is reported n/a with that note; an n/a criterion does not fail the run.
+* A model named in ``models`` must be one the resolver knows or the model of an FMU of
+  the system.
+
+``[fmus.KEY.algorithms.ALGORITHM]`` ``parameters`` are start values for runs of that
+algorithm only (``quadfmu run --algorithm jacobi``, a scenario's ``algorithm``, and
+``quadfmu export-ssp`` for that algorithm, which writes them into the archive): a setting
+that depends on the master, such as a controller told how many steps of lag a Jacobi
+master adds, is taken from the master. They apply over ``parameters`` and ``models``, and
+are checked as any other.
+
+``slot`` names the place an FMU takes in the application's system. The orchestrator only
+carries it: quadfmu checks an FMU of another model than its own in a slot against the
+slot's contract before a run (docs/slots/): a required port the FMU lacks, or does not
+connect, is one line naming the port.
+
+``feedthrough = false`` tells the master that no output of the FMU depends directly on an
+input, for an FMU whose model description declares no ModelStructure/Outputs dependencies
+(which FMI 2.0 reads as every output depending on every input, so that Gauss-Seidel
+refuses a loop through it); a model description that declares such a dependency is not
+overridden (an error names it). ``feedthrough = true`` makes every output depend on every
+input.
+
+Conversions on connections
+--------------------------
+
+A connection with a ``factor`` and an ``offset`` gives the input ``factor * output +
+offset``, computed by the master when the input is set: at the communication point the
+connection carries, as a connection without one. They apply to Real connections (SSP 1.0's
+``ssc:LinearTransformation``, which is for continuous values); on a connection by name,
+to every pair. ``quadfmu export-ssp`` writes them as ``ssc:LinearTransformation`` on the
+``ssd:Connection``; docs/interop.md says which engines apply them.
+
 Files
 -----
 
@@ -280,6 +349,7 @@ component passes; the reported value is the worst component. NaN never passes.
 """
 from __future__ import annotations
 
+import dataclasses
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -334,6 +404,27 @@ class FmuSpec:
     # parameters a variant's system takes from the scenario's FMU of the same key, another
     # model: left out where this model has no such variable (the scenario's run checks them)
     optional: frozenset[str] = frozenset()
+    # ``models.M.parameters``: start values applied only where the FMU is the model M (the
+    # modelName of its model description), checked there as any other
+    models: dict[str, dict[str, Any]] = field(default_factory=dict)
+    # ``algorithms.A.parameters``: start values applied only when the run's algorithm is A
+    algorithms: dict[str, dict[str, Any]] = field(default_factory=dict)
+    # ``feedthrough``: None (the model description's ModelStructure), False (no output
+    # depends directly on an input) or True (every output on every input)
+    feedthrough: bool | None = None
+    slot: str | None = None        # the place the FMU takes in the application's system
+
+    def parameters_for(self, model: str, algorithm: str | None) -> dict[str, tuple[Any, str]]:
+        """Name -> (value, key) of the start values for the model ``model`` under
+        ``algorithm``: ``parameters`` and ``files``, then ``models.<model>``, then
+        ``algorithms.<algorithm>`` (each over the ones before)."""
+        out = {name: (value, f"{self.key}.{'files' if name in self.files else 'parameters'}.{name}")
+               for name, value in self.parameters.items()}
+        for name, value in self.models.get(model, {}).items():
+            out[name] = (value, f"{self.key}.models.{model}.parameters.{name}")
+        for name, value in (self.algorithms.get(algorithm, {}) if algorithm else {}).items():
+            out[name] = (value, f"{self.key}.algorithms.{algorithm}.parameters.{name}")
+        return out
 
     @property
     def is_path(self) -> bool:
@@ -356,6 +447,8 @@ class ConnectionSpec:
     prefix_from: str = ""
     prefix_to: str = ""
     exclude: tuple[str, ...] = ()
+    factor: float = 1.0            # target = factor * source + offset (ssc:LinearTransformation)
+    offset: float = 0.0
 
     @property
     def key(self) -> str:
@@ -391,6 +484,9 @@ class MetricSpec:
     threshold: float | None = None
     wrap: bool = False
     values: list[float] | None = None    # kind = "value": numbers given by the scenario
+    # FMU key -> model the metric was written for: where another model is in that place and
+    # lacks one of its signals, the metric is n/a (with a note), not an error
+    models: dict[str, str] | None = None
 
     @property
     def key(self) -> str:
@@ -476,6 +572,8 @@ class AgreeSpec:
     variables: list[str]
     note: str = ""
     rtol: float = 0.0
+    # FMU key -> model: the entry applies only where each of these FMUs is that model
+    models: dict[str, str] | None = None
 
     @property
     def key(self) -> str:
@@ -568,9 +666,9 @@ class ScenarioSpec:
             files = (spec.files - set(override.get("parameters", {}))) | override.get("files", frozenset())
             fmu = override.get("fmu") or spec.fmu
             key = f"variants.{variant}.fmus.{name}" if override.get("fmu") else spec.key
-            out[name] = FmuSpec(name=name, fmu=fmu, parameters=params, key=key,
-                                base_dir=spec.base_dir, files=frozenset(files),
-                                optional=spec.optional - set(override.get("parameters", {})))
+            out[name] = dataclasses.replace(spec, fmu=fmu, parameters=params, key=key,
+                                            files=frozenset(files),
+                                            optional=spec.optional - set(override.get("parameters", {})))
         return out
 
     def _variant_base_fmus(self, v: VariantSpec) -> dict[str, FmuSpec]:
@@ -581,10 +679,19 @@ class ScenarioSpec:
             own = self.fmus.get(name)
             if own is not None:
                 same = own.fmu == spec.fmu
-                spec = FmuSpec(name=name, fmu=spec.fmu, parameters={**spec.parameters, **own.parameters},
-                               key=own.key if same else spec.key, base_dir=spec.base_dir,
-                               files=frozenset((spec.files - set(own.parameters)) | own.files),
-                               optional=frozenset() if same else frozenset(set(own.parameters) - set(spec.parameters)))
+                mine = {a: dict(p) for a, p in spec.algorithms.items()}
+                for a, p in own.algorithms.items():
+                    mine.setdefault(a, {}).update(p)
+                theirs = set(own.parameters) | {n for p in own.algorithms.values() for n in p}
+                spec = dataclasses.replace(
+                    spec, parameters={**spec.parameters, **own.parameters},
+                    key=own.key if same else spec.key,
+                    files=frozenset((spec.files - set(own.parameters)) | own.files),
+                    optional=frozenset() if same else frozenset(theirs - set(spec.parameters)),
+                    models={m: {**spec.models.get(m, {}), **own.models.get(m, {})}
+                            for m in {**spec.models, **own.models}},
+                    algorithms=mine, feedthrough=own.feedthrough if same and own.feedthrough is not None else spec.feedthrough,
+                    slot=spec.slot or own.slot)
             out[name] = spec
         return out
 

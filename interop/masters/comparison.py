@@ -92,7 +92,7 @@ def engine_criteria(scenario, system, run: EngineRun, variant: str | None = None
     if run.values.shape[0] < n + 2:
         raise ValueError(f"{run.engine}: {run.values.shape[0]} rows recorded, {n + 2} needed")
     values = align_rows(run.values[:n + 2], sampled_at_step_start(system))
-    metrics = evaluate_metrics(scenario, run.time[:n + 1], run.names, values)
+    metrics = evaluate_metrics(scenario, run.time[:n + 1], run.names, values, system.not_applicable)
     return evaluate_criteria(scenario.criteria, metrics, variant)
 
 

@@ -1,7 +1,8 @@
 """The small FMUs the tests build, one pythonfmu script per model in this folder.
 
 * ``orch_fx_*``: the orchestrator's fixtures (a source, a gain, an integrator, an FMU that
-  stops the run, one that refuses its parameters, one with Integer and Boolean signals), for the master, scenario and output tests;
+  stops the run, one that refuses its parameters, one with Integer and Boolean signals, an
+  integrator that declares no output dependencies), for the master, scenario and output tests;
 * ``qfx_*``: the compliance checks' fixtures, a well-made FMU and six with one defect each,
   all subclasses of ``qfx_base.QfxBase``;
 * ``sweep_fx_*``: the sweep's fixture, a ramp whose parameters make it fail, raise, crash its
@@ -31,6 +32,7 @@ MODELS = {
     "OrchFxStopper": "orch_fx_stopper",
     "OrchFxPicky": "orch_fx_picky",
     "OrchFxSwitch": "orch_fx_switch",
+    "OrchFxLag": "orch_fx_lag",
     "QfxGood": "qfx_good",
     "QfxLeakyState": "qfx_leaky_state",
     "QfxGlobal": "qfx_global",
