@@ -29,7 +29,10 @@ fmpy's SSP runner all read (docs/interop.md has the table of who reads what):
   String ones too, and the FMUs are then the built ones when ``configured_fmus`` is
   off);
 * one ``ssd:Connection`` per scalar connection of the scenario (Real, Integer and
-  Boolean signals alike);
+  Boolean signals alike), with an ``ssc:LinearTransformation`` (``factor``, ``offset``)
+  where the scenario gives the connection a factor and an offset;
+* the start values of the algorithm the archive is written for (an FMU's
+  ``algorithms.<algorithm>`` start values: the Jacobi ones for Jacobi engines);
 * OMSimulator's vendor annotation on the system (``ssc:Annotation type=
   "org.openmodelica"`` / ``oms:Annotations`` / ``oms:SimulationInformation`` /
   ``oms:FixedStepMaster description="oms-ma" stepSize=...``), without which it does not
@@ -282,9 +285,12 @@ def build_ssd(system, refs: dict[str, tuple[Any, Any]], files: dict[str, str],
     if system.links or sys_inputs or sys_outputs:
         connections = ET.SubElement(sys_el, _q("ssd", "Connections"))
         for link in system.links:
-            ET.SubElement(connections, _q("ssd", "Connection"), {
+            c = ET.SubElement(connections, _q("ssd", "Connection"), {
                 "startElement": link.src_fmu, "startConnector": link.src.name,
                 "endElement": link.dst_fmu, "endConnector": link.dst.name})
+            if link.converts:            # target = factor * source + offset
+                ET.SubElement(c, _q("ssc", "LinearTransformation"),
+                              {"factor": _xs_double(link.factor), "offset": _xs_double(link.offset)})
         for fmu, _, var in sys_inputs:      # from a system connector: no startElement
             ET.SubElement(connections, _q("ssd", "Connection"), {
                 "startConnector": f"{fmu}.{var.name}", "endElement": fmu, "endConnector": var.name})
@@ -394,6 +400,8 @@ class SspExperiment:
     events: list[tuple[float, list[tuple[str, str, str, Any]]]]   # (time, [(element, connector, type, value)])
     components: dict[str, SspComponent]            # in the order of the SSD
     connections: list[tuple[str, str, str, str]]   # between components
+    # (factor, offset) of each connection's ssc:LinearTransformation, (1.0, 0.0) without one
+    transformations: list[tuple[float, float]] = field(default_factory=list)
     # system connectors: name -> (kind, type), and their connections to components:
     # (system connector, element, connector)
     system_connectors: dict[str, tuple[str, str]] = field(default_factory=dict)
@@ -440,7 +448,7 @@ def read_experiment(path) -> SspExperiment:
     for con in sys_el.findall("ssd:Connectors/ssd:Connector", NS):
         type_ = next((ch.tag.split("}")[1] for ch in con if ch.tag.startswith(f"{{{NS['ssc']}}}")), "")
         sys_connectors[con.get("name")] = (con.get("kind"), type_)
-    conns, sys_in, sys_out = [], [], []
+    conns, transforms, sys_in, sys_out = [], [], [], []
     for c in sys_el.findall("ssd:Connections/ssd:Connection", NS):
         a, ac, b, bc = c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector")
         if a is None:
@@ -449,6 +457,9 @@ def read_experiment(path) -> SspExperiment:
             sys_out.append((bc, a, ac))
         else:
             conns.append((a, ac, b, bc))
+            lt = c.find("ssc:LinearTransformation", NS)
+            transforms.append((1.0, 0.0) if lt is None else
+                              (_parse_value("Real", lt.get("factor", "1.0")), _parse_value("Real", lt.get("offset", "0.0"))))
     exp = root.find("ssd:DefaultExperiment", NS)
     start = float(exp.get("startTime", "0")) if exp is not None else 0.0
     stop = float(exp.get("stopTime")) if exp is not None and exp.get("stopTime") else None
@@ -476,7 +487,8 @@ def read_experiment(path) -> SspExperiment:
         n_steps = int(round((stop - start) / step))
     return SspExperiment(name=name, start_time=start, stop_time=stop, step_size=step, n_steps=n_steps,
                          algorithm=algorithm, events=events, components=comps, connections=conns,
-                         system_connectors=sys_connectors, system_inputs=sys_in, system_outputs=sys_out)
+                         transformations=transforms, system_connectors=sys_connectors, system_inputs=sys_in,
+                         system_outputs=sys_out)
 
 
 def validate_ssd(path) -> list[str]:

@@ -47,6 +47,8 @@ def _run_container(spec: SystemSpec, ssp: str | Path | None = None,
 
     if algorithm not in ALGORITHMS:
         raise ValueError(f"the container has no {algorithm!r} mode")
+    spec.refuse_conversions("the FMU Container", "its links cannot express (a link joins two variables, "
+                            "and its SSP reader skips ssc:LinearTransformation)")
     sequential = algorithm == "gauss-seidel"
     notes = [f"FMU Container of fmu-manipulation-toolbox, {'sequential' if sequential else 'Jacobi'} "
              f"mode, components in the order {', '.join(spec.order)}"]

@@ -56,7 +56,15 @@ def _run_ecos(spec: SystemSpec, ssp: str | Path | None) -> EngineRun:
         connect = {"Real": structure.make_real_connection, "Integer": structure.make_int_connection,
                    "Boolean": structure.make_bool_connection, "String": structure.make_string_connection}
         for i, (src, out, dst, inp) in enumerate(spec.connections):
+            factor, offset = spec.transformation(i)
+            if (factor, offset) != (1.0, 0.0):         # a modifier on the connection
+                structure.make_real_connection(f"{src}::{out}", f"{dst}::{inp}",
+                                               lambda v, f=factor, o=offset: v * f + o)
+                continue
             connect[spec.connection_type(i)](f"{src}::{out}", f"{dst}::{inp}")
+        if spec.converted():
+            notes.append(f"{len(spec.converted())} connection(s) with a factor and an offset, through "
+                         "Ecos's connection modifiers")
         params = {f"{name}::{var}": value for name, ps in spec.parameters.items() for var, _, value in ps}
         if params:
             structure.add_parameter_set(PARAMETER_SET, params)

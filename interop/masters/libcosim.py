@@ -49,6 +49,9 @@ def run_libcosim(spec: SystemSpec, ssp: str | Path | None = None, algorithm: str
     h_ns = int(round(spec.step_size * 1e9))
     if abs(h_ns * 1e-9 - spec.step_size) > 1e-15 * max(1.0, spec.step_size):
         raise ValueError(f"libcosim needs a step size of whole nanoseconds, got {spec.step_size!r}")
+    if ssp is None:
+        spec.refuse_conversions("libcosim", "its C API cannot connect (libcosimpy connects one variable "
+                                "to another); run the archive, which libcosim loads itself (--ssp)")
     sim = _Execution(spec, ssp, h_ns)
     if ssp is None:
         sim.set_start_values()

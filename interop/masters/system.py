@@ -27,9 +27,28 @@ class SystemSpec:
     algorithm: str = "jacobi"                                    # the scenario's algorithm
     connection_types: list[str] = field(default_factory=list)    # per connection; default Real
     record_types: dict[str, str] = field(default_factory=dict)   # per recorded signal; default Real
+    # per connection (factor, offset): the input takes factor * output + offset; default (1, 0)
+    transformations: list[tuple[float, float]] = field(default_factory=list)
 
     def connection_type(self, i: int) -> str:
         return self.connection_types[i] if i < len(self.connection_types) else "Real"
+
+    def transformation(self, i: int) -> tuple[float, float]:
+        return self.transformations[i] if i < len(self.transformations) else (1.0, 0.0)
+
+    def converted(self) -> list[int]:
+        """The connections with a factor or an offset."""
+        return [i for i in range(len(self.connections)) if self.transformation(i) != (1.0, 0.0)]
+
+    def refuse_conversions(self, engine: str, why: str) -> None:
+        """A ValueError naming the first connection with a factor or an offset, for an engine
+        that cannot apply them (``why``)."""
+        conv = self.converted()
+        if conv:
+            src, out, dst, inp = self.connections[conv[0]]
+            f, o = self.transformation(conv[0])
+            raise ValueError(f"{engine}: {len(conv)} connection(s) with a factor and an offset ({src}.{out} -> "
+                             f"{dst}.{inp}: factor {f:g}, offset {o:g}), which {why}")
 
     def record_type(self, signal: str) -> str:
         return self.record_types.get(signal, "Real")
@@ -96,7 +115,8 @@ def system_from_scenario(scenario, resolver, variant: str | None = None,
         record=list(record) if record is not None else list(system.recorded),
         order=component_order(system, plan), algorithm=plan.algorithm,
         connection_types=[l.src.type for l in system.links],
-        record_types={f"{f}.{v.name}": v.type for f in system.fmus for v in system.record_vars[f]})
+        record_types={f"{f}.{v.name}": v.type for f in system.fmus for v in system.record_vars[f]},
+        transformations=[(l.factor, l.offset) for l in system.links])
 
 
 def system_from_ssp(path, record: Sequence[str], n_steps: int | None = None,
@@ -124,6 +144,6 @@ def system_from_ssp(path, record: Sequence[str], n_steps: int | None = None,
                       parameters=params, connections=list(exp.connections), events=timed,
                       step_size=exp.step_size, start_time=exp.start_time, n_steps=n, record=list(record),
                       order=list(exp.components), algorithm=exp.algorithm or "jacobi",
-                      connection_types=types,
+                      connection_types=types, transformations=list(exp.transformations),
                       record_types={sig: exp.components[f].connectors.get(v, ("", "Real"))[1]
                                     for sig in record for f, v in [split_signal(sig)] if f in exp.components})
