@@ -204,11 +204,13 @@ class Scenario:
 
     def parameters(self, variant: str | None = None) -> dict[str, Any]:
         """``"fmu.parameter"`` -> value of every start value the scenario sets (of the base
-        system, or of ``variant`` with its changes); the FMUs' defaults are not listed."""
+        system, or of ``variant`` with its changes), for the FMU's model where it is named by
+        its model (``models``) and for the scenario's algorithm (``algorithms``); the FMUs'
+        defaults are not listed."""
         if variant is not None and variant not in self._spec.variants:
             raise InputError(str(ScenarioError(self.file, "variants", f"unknown variant {variant!r}")))
         return {f"{k}.{p}": v for k, s in self._spec.fmus_for_variant(variant).items()
-                for p, v in s.parameters.items()}
+                for p, (v, _) in s.parameters_for("" if s.is_path else s.fmu, self._spec.algorithm).items()}
 
     def get(self, name: str, variant: str | None = None) -> Any:
         """The start value the scenario sets for ``"fmu.parameter"`` (a ``KeyError`` when it

@@ -256,7 +256,8 @@ misspelt name is still an error where the entry applies:
 * ``[fmus.KEY.models.MODEL]`` ``parameters``: start values set only where the FMU ``KEY``
   is the model ``MODEL`` (the ``modelName`` of its model description), checked there as
   any other start value and left out elsewhere. The FMU's own ``parameters`` apply to any
-  model in its place.
+  model in its place, and over the model's: a value that a scenario extending this one, a
+  variant, a sweep or ``Scenario.set`` gives the FMU wins.
 * ``[[agree]]`` with ``models = { KEY = "MODEL", ... }``: the entry applies only where each
   of these FMUs is that model.
 * ``[metrics.NAME]`` with ``models``: where the FMUs are those models the metric's signals
@@ -416,12 +417,13 @@ class FmuSpec:
 
     def parameters_for(self, model: str, algorithm: str | None) -> dict[str, tuple[Any, str]]:
         """Name -> (value, key) of the start values for the model ``model`` under
-        ``algorithm``: ``parameters`` and ``files``, then ``models.<model>``, then
-        ``algorithms.<algorithm>`` (each over the ones before)."""
-        out = {name: (value, f"{self.key}.{'files' if name in self.files else 'parameters'}.{name}")
-               for name, value in self.parameters.items()}
-        for name, value in self.models.get(model, {}).items():
-            out[name] = (value, f"{self.key}.models.{model}.parameters.{name}")
+        ``algorithm``: ``models.<model>`` (the model's values in this place), then
+        ``parameters`` and ``files`` over them (what any file or a script sets for the place),
+        then ``algorithms.<algorithm>`` over both."""
+        out = {name: (value, f"{self.key}.models.{model}.parameters.{name}")
+               for name, value in self.models.get(model, {}).items()}
+        for name, value in self.parameters.items():
+            out[name] = (value, f"{self.key}.{'files' if name in self.files else 'parameters'}.{name}")
         for name, value in (self.algorithms.get(algorithm, {}) if algorithm else {}).items():
             out[name] = (value, f"{self.key}.algorithms.{algorithm}.parameters.{name}")
         return out

@@ -145,3 +145,14 @@ def test_a_slot_is_carried_for_the_application(fx_classes):
     with pytest.raises(ScenarioError, match=r"fmus.int.slot: expected a string"):
         parse_scenario({"scenario": {"step_size": H, "stop_time": 1.0}, "fmus": {"int": {"fmu": "X", "slot": 3}}},
                        file="t.toml")
+
+
+def test_a_value_of_the_fmus_parameters_wins_over_its_models_and_the_algorithms_over_both(fx_classes):
+    """What a scenario that extends another, a sweep or Scenario.set gives the FMU (its parameters)
+    overrides the values for its model; the algorithm's override both."""
+    sc = scenario(algorithm="jacobi")
+    sc.fmus["int"].parameters.update({"x0": 7.0, "u": 0.5})
+    _, gs, _ = prepare_system(sc, fx_classes, in_process=True, algorithm="gauss-seidel")
+    assert values(gs, "int") == {"x0": 7.0, "u": 0.5}
+    _, ja, _ = prepare_system(sc, fx_classes, in_process=True, algorithm="jacobi")
+    assert values(ja, "int") == {"x0": 7.0, "u": 0.25}

@@ -251,4 +251,7 @@ def test_the_shipped_baselines_fly_the_split_system_with_the_scenarios_settings(
     assert nested["controller"].fmu == "QuadPositionNested" and nested["attitude"].fmu == "QuadAttitudeController"
     assert nested["reference"].parameters["p1_x"] == -2.0
     assert nested["controller"].parameters["use_integral"] is False
-    assert "J_xx" in nested["controller"].optional
+    # QuadController's own values stay with that model: the baseline is not given them
+    assert "J_xx" not in nested["controller"].parameters and nested["controller"].models["QuadController"]["J_xx"] == 2.2e-3
+    assert nested["controller"].parameters_for("QuadPositionNested", None).get("J_xx") is None
+    assert nested["plant"].parameters_for("QuadPlant", None)["ground"][0] is False
