@@ -90,8 +90,50 @@ def slave_classes() -> dict[str, type]:
     return b.slave_classes()
 
 
+class _WithCounterparts(Mapping):
+    """Model name -> FMU of the application: quadfmu's (``models``, a mapping asked only when one
+    of its names is) and the native C counterparts (quadfmu.interop.counterparts), built with the
+    machine's C compiler when one of them is first asked for."""
+
+    def __init__(self, models: Mapping[str, Any]):
+        self._models = models
+
+    def __getitem__(self, name: str) -> Any:
+        from quadfmu.interop import counterparts
+        if name in counterparts.COUNTERPARTS:
+            return counterpart_fmus()[name]
+        return self._models[name]
+
+    def __iter__(self):
+        from quadfmu.interop import counterparts
+        yield from self._models
+        yield from counterparts.COUNTERPARTS
+
+    def __len__(self) -> int:
+        from quadfmu.interop import counterparts
+        return len(self._models) + len(counterparts.COUNTERPARTS)
+
+
+def counterpart_fmus() -> dict[str, Path]:
+    """Model name -> .fmu path of the native C counterparts (docs/swapping.md), built once per
+    content of their sources into the cache folder, beside quadfmu's FMUs. No C compiler here is
+    a usage error (one line)."""
+    from quadfmu.interop import counterparts
+    try:
+        return counterparts.ensure_built(_builder().default_cache_dir() / "counterparts")
+    except counterparts.CounterpartUnavailable as e:
+        raise UsageError(str(e)) from None
+
+
+def application_models(standalone: bool = False) -> Mapping[str, Any]:
+    """Model name -> .fmu path of every model a scenario can name: quadfmu's FMUs
+    (:func:`built_fmus`, built when first needed) and the native counterparts."""
+    return _WithCounterparts(engine.LazyModels(lambda: built_fmus(standalone=standalone)))
+
+
 def _resolver(in_process: bool, fmu_dir) -> Mapping[str, Any]:
-    return models(in_process, fmu_dir, built_fmus, slave_classes)
+    resolved = models(in_process, fmu_dir, built_fmus, slave_classes)
+    return resolved if fmu_dir is not None else _WithCounterparts(resolved)
 
 
 def _one_line(e: BaseException) -> InputError:
@@ -238,6 +280,54 @@ class Scenario:
         self._change(apply, check=any(n not in _SCENARIO_KEYS for n in values))
         return self
 
+    def swap(self, slot: str, fmu, adapter: bool | Mapping[str, Mapping[str, Any]] = True,
+             parameters: Mapping[str, Any] | None = None, instance: str | None = None) -> "Scenario":
+        """Put the FMU ``fmu`` (a path to an FMI 2.0 co-simulation FMU, or the name of a model
+        the application has: quadfmu's, or a native counterpart such as ``"CounterpartPlant"``)
+        in the slot ``slot`` of the base system (``"plant"``, ``"attitude"``, ...: the FMU whose
+        ``slot`` key names it, or ``instance``), as ``quadfmu slot SLOT FILE.fmu --write``
+        writes it (docs/swapping.md): its variables are matched to the slot's contract, the
+        connections go to the variables they match, through the conventions adapter where the
+        FMU's conventions differ (``adapter``: True; a mapping adapter instance -> parameters
+        over the match's; False: no adapter, and a port that needs one raises), the metrics
+        read the new endpoints (one whose signal the FMU lacks is n/a), and under Jacobi the
+        controller is told the adapters' lag. ``parameters`` are the FMU's own start values.
+        The scenario's variants are left out. A required port the FMU lacks raises
+        :class:`InputError` naming it. Returns the scenario, so calls chain."""
+        from quadfmu import slotmatch, swap as swapping
+        from quadfmu.fmus.slots import slots
+        from quadfmu.orchestrator.reader import _merge
+
+        if isinstance(fmu, os.PathLike) or str(fmu).lower().endswith(".fmu"):
+            path, ref = Path(fmu).expanduser().resolve(), None
+        else:
+            try:
+                path, ref = Path(application_models()[str(fmu)]), str(fmu)
+            except KeyError:
+                raise InputError(f"{self.file}: swap: {fmu!r} is neither an .fmu file nor a model quadfmu "
+                                 "has") from None
+            except UsageError as e:
+                raise _one_line(e) from None
+        try:
+            m = slotmatch.match(slot, path)
+            model = slotmatch.read_fmu(path)
+        except slotmatch.BadInput as e:
+            raise InputError(f"quadfmu slot: {e}") from None
+        if not m.ok:
+            raise InputError(f"{path}: the {slot} slot's required port(s) {', '.join(m.missing)} cannot be "
+                             "matched (quadfmu slot lists what is missing)")
+        ref = ref or known_model_name(path, model.model_name) or str(path)
+        try:
+            system = _resolved(self._spec)
+            plan = swapping.plan_swap(self._spec, system, slots()[slot], m, model, ref, instance, adapter,
+                                      parameters)
+        except (swapping.SwapError, ScenarioError) as e:
+            raise InputError(str(e)) from None
+        data = _merge(copy.deepcopy(self._spec.source), copy.deepcopy(plan.overlay), self._spec.file)
+        self._variants = None
+        self._change(lambda d: (d.clear(), d.update(data)))
+        return self
+
     def copy(self) -> "Scenario":
         """An independent copy (changes to one do not reach the other)."""
         other = Scenario(copy.deepcopy(self._spec))
@@ -286,28 +376,76 @@ def _base_dir(spec) -> Path:
     return Path(spec.path).resolve().parent if spec.path else Path.cwd()
 
 
-def _check_variables(spec) -> None:
-    """Every variable reference of every variant against the model descriptions, the checks
-    of a run without running: of the quadfmu slave classes for model names, of the file for
-    .fmu paths. A variant with a model that is neither (one that a run takes from an FMU
-    folder, ``fmu_dir``) is left to the run to check."""
+def _refs(spec, fmus) -> dict[str, tuple[Any, Any]] | None:
+    """(class or path, model info) of each FMU, from the quadfmu slave classes for quadfmu's model
+    names, the native counterparts for theirs and the file for .fmu paths; None when one is
+    neither (a model a run takes from an FMU folder, ``fmu_dir``)."""
+    from quadfmu.interop import counterparts
     from quadfmu.orchestrator.master import resolve_fmus
-    from quadfmu.orchestrator.resolve import resolve_system
 
     classes = engine.LazyModels(slave_classes)
+    named = {k: s for k, s in fmus.items() if not s.is_path and s.fmu not in counterparts.COUNTERPARTS}
+    native = {k: s for k, s in fmus.items() if not s.is_path and s.fmu in counterparts.COUNTERPARTS}
+    files = {k: s for k, s in fmus.items() if s.is_path}
+    if any(s.fmu not in classes for s in named.values()) or any(not s.path.is_file() for s in files.values()):
+        return None
+    refs = {}
+    if named:
+        refs.update(resolve_fmus(spec, named, classes, in_process=True))
+    if native:
+        refs.update(resolve_fmus(spec, native, application_models(), in_process=False))
+    if files:
+        refs.update(resolve_fmus(spec, files, None, in_process=False))
+    return refs
+
+
+def _check_variables(spec) -> None:
+    """Every variable reference of every variant against the model descriptions, the checks
+    of a run without running (:func:`_refs`), and quadfmu's check of the FMUs in its slots. A
+    variant with a model that a run takes from an FMU folder is left to the run to check."""
+    from quadfmu.orchestrator.resolve import resolve_system
+
     for variant in list(spec.variants) or [None]:
         fmus = spec.fmus_for_variant(variant)
-        named = {k: s for k, s in fmus.items() if not s.is_path}
-        files = {k: s for k, s in fmus.items() if s.is_path}
-        if any(s.fmu not in classes for s in named.values()) or \
-                any(not s.path.is_file() for s in files.values()):
+        refs = _refs(spec, fmus)
+        if refs is None:
             continue
-        refs = {}
-        if named:
-            refs.update(resolve_fmus(spec, named, classes, in_process=True))
-        if files:
-            refs.update(resolve_fmus(spec, files, None, in_process=False))
-        resolve_system(spec, {k: info for k, (_, info) in refs.items()}, variant, fmus)
+        system = resolve_system(spec, {k: info for k, (_, info) in refs.items()}, variant, fmus)
+        check_slots(system, refs)
+
+
+def _resolved(spec):
+    """The base system of a scenario, resolved against its FMUs' model descriptions."""
+    from quadfmu.orchestrator.resolve import resolve_system
+    refs = _refs(spec, spec.fmus)
+    if refs is None:
+        raise InputError(f"{spec.file}: a model of the scenario is neither quadfmu's nor an .fmu file")
+    return resolve_system(spec, {k: info for k, (_, info) in refs.items()}, None, spec.fmus)
+
+
+def check_slots(system, refs) -> None:
+    """quadfmu's check of a resolved system before a run: an FMU that names its slot and is
+    not one of quadfmu's models has every required port of the slot's contract, and connects
+    it (quadfmu.swap.check_slots); else a ScenarioError of one line naming the port."""
+    from quadfmu import swap
+    from quadfmu.fmus.slots import slots
+    swap.check_slots(slots(), set(_builder().SLAVES), system, refs)
+
+
+def known_model_name(path: Path, model_name: str) -> str | None:
+    """``model_name`` when the FMU file at ``path`` is the one the application builds under that
+    name (a native counterpart or quadfmu's own, the same bytes), so that a scenario can name it
+    by model rather than by a path; else None."""
+    import hashlib
+    from quadfmu.interop import counterparts
+    if model_name not in counterparts.COUNTERPARTS and model_name not in _builder().SLAVES:
+        return None
+    try:
+        built = Path(application_models()[model_name])
+    except (KeyError, UsageError):
+        return None
+    digest = lambda p: hashlib.sha256(Path(p).read_bytes()).hexdigest()  # noqa: E731
+    return model_name if built.is_file() and digest(built) == digest(path) else None
 
 
 def load_scenario(name_or_path, **overrides) -> Scenario:
@@ -500,7 +638,7 @@ def run(scenario, in_process: bool = False, out=None, *, algorithm: str | None =
         outcome = run_scenario(sc.spec, resolver=resolver, out_dir=out, algorithm=algorithm,
                                in_process=in_process,
                                variants=variants if variants is not None else sc.selected,
-                               plots=plots)
+                               plots=plots, check=check_slots)
     except (ScenarioError, UsageError) as e:
         raise _one_line(e) from None
     return Result(sc, outcome, out)

@@ -10,7 +10,7 @@ and the command line are one code path.
                            [--workers N] [--dask ADDRESS|local] [--out DIR] [--resume] ...
     quadfmu list | build --out DIR | bench [--sweep] | report | sim-to-real | calibrate
             | every-master | check | masters | export-ssp | host-env | counterparts --out DIR [--compare]
-            | slot SLOT FILE.fmu
+            | slot SLOT FILE.fmu [--write FILE [--scenario S]]
 
 Exit codes: 0 when the run completed and every criterion and comparison passed; 1 when
 one failed or the run failed or diverged; 2 on bad input, reported as one line on stderr.
@@ -126,15 +126,16 @@ COMMANDS: dict[str, Command] = {
                      lambda a: compliance.command(a, built_fmus, scenarios_dir(), CLOSED_LOOP)),
     "masters": Command("compare a scenario on libcosim, Ecos, the FMU Container and OMSimulator with our runs",
                        lambda p: masters.configure(p, "lemniscate"),
-                       lambda a: masters.command(a, built_fmus, scenarios_dir())),
+                       lambda a: masters.command(a, api.application_models, scenarios_dir())),
     "export-ssp": Command("write a scenario's system as an SSP 1.0 archive", ssp.configure,
-                          lambda a: ssp.command(a, lambda: built_fmus(standalone=a.standalone),
+                          lambda a: ssp.command(a, lambda: api.application_models(standalone=a.standalone),
                                                 scenarios_dir())),
     "host-env": Command("print the environment a non-Python FMI host needs for these FMUs",
                         hostenv.configure, hostenv.command),
     "slot": Command("match a foreign FMU's variables to a slot of the loop (plant, position, attitude, "
                     "controller, reference, sequencer): what matches, what is missing, what needs the "
-                    "conventions adapter", slotmatch.configure, slotmatch.command),
+                    "conventions adapter; --write: the scenario that flies it", slotmatch.configure,
+                    lambda a: slotmatch.command(a, scenarios_dir())),
     "counterparts": Command("build the native C counterparts (a plant and an attitude controller in other "
                             "tools' conventions) into a folder; --compare: their agreement with quadfmu's",
                             counterparts.configure, counterparts.command),

@@ -60,6 +60,7 @@ class Variable:
     type: str
     description: str
     unit: str
+    start: str = ""                    # the start value as the model description writes it
 
 
 @dataclass(frozen=True)
@@ -108,7 +109,7 @@ def read_fmu(path) -> ForeignModel:
             continue
         unit = typed.get("unit") or units.get(typed.get("declaredType", ""), "")
         variables.append(Variable(sv.get("name", ""), sv.get("causality", "local"), typed.tag,
-                                  sv.get("description", ""), unit))
+                                  sv.get("description", ""), unit, typed.get("start", "")))
     index = {i + 1: v.name for i, v in enumerate(variables)}
     deps: dict = {}
     for u in root.iterfind("ModelStructure/Outputs/Unknown"):
@@ -265,6 +266,8 @@ class SlotMatch:
     unfed: list
     unread: list
     notes: list
+    #: start-value ports of the slot (its initial state) -> the foreign parameters that set them
+    initial: dict = field(default_factory=dict)
 
     @property
     def missing(self) -> list:
@@ -289,7 +292,7 @@ class _Index:
         self.groups: dict = {}
         self.scalars: dict = {}
         for v in model.variables:
-            if v.causality not in ("input", "output"):
+            if v.causality not in ("input", "output", "parameter"):
                 continue
             for n in parse_names(v.name):
                 if n.index:
@@ -633,8 +636,17 @@ def _match(slot: Slot, model: ForeignModel) -> SlotMatch:
     if slot.feedthrough and outs and not through and inputs:
         notes.append("the slot expects direct feedthrough; this FMU declares none: the loop gets one step "
                      "of lag")
+    initial = {}
+    for sp in slot.initial:
+        exact = [idx.by_name.get(v) for v in sp.variables]
+        got = [x for x in exact] if all(x is not None and x.causality == "parameter" for x in exact) else None
+        if got is None:
+            found = idx.vector("parameter", (sp.name,) + sp.aliases, sp.size)
+            got = found[0] if found else None
+        if got is not None and all(v.type == "Real" for v in got):
+            initial[sp.name] = [v.name for v in got]
     return SlotMatch(slot.name, model.path, model.model_name, ports, endpoints, internal, adapters, linear,
-                     unfed, unread, notes)
+                     unfed, unread, notes, initial)
 
 
 # --------------------------------------------------------------------------- the report
@@ -664,6 +676,8 @@ def report(m: SlotMatch) -> str:
             + (f" + {o:.6g}" if o else "") for ours, theirs, f, o, c in m.linear))
     if m.unfed:
         lines.append(f"  foreign inputs no port feeds (they keep their start values): {', '.join(m.unfed)}")
+    for port, names in m.initial.items():
+        lines.append(f"  start value {port}: {', '.join(names)} (a scenario's value is written to them)")
     for n in m.notes:
         lines.append(f"  note: {n}")
     if m.ok:
@@ -680,13 +694,80 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("fmu", metavar="FILE.fmu", type=Path, help="the foreign FMU (FMI 2.0 co-simulation)")
     p.add_argument("--json", action="store_true", help="print the match as JSON (ports, endpoints, the "
                                                        "adapters' parameters, connections)")
+    p.add_argument("--write", metavar="FILE", type=Path, default=None,
+                   help="write a scenario that extends --scenario with the FMU in the slot, through the "
+                        "conventions adapter where needed (not written when a required port is missing)")
+    p.add_argument("--scenario", default="lemniscate",
+                   help="the scenario (a shipped one's name, or a file) the written one extends, whose FMU "
+                        "in SLOT is replaced (default: %(default)s)")
+    p.add_argument("--instance", default=None,
+                   help="the key of the FMU to replace (default: the scenario's FMU whose slot is SLOT)")
 
 
-def command(args: argparse.Namespace) -> int:
+def command(args: argparse.Namespace, scenarios=None) -> int:
     try:
         m = match(args.slot, args.fmu)
     except BadInput as e:
         print(f"quadfmu slot: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     print(m.to_json() if args.json else report(m))
-    return EXIT_OK if m.ok else EXIT_MISSING
+    if not m.ok:
+        if args.write is not None:
+            print(f"  {args.write} not written: a required port is missing")
+        return EXIT_MISSING
+    if args.write is not None:
+        try:
+            notes = write_scenario(args, m, scenarios)
+        except BadInput as e:
+            print(f"quadfmu slot: {e}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        for n in notes:
+            print(f"  {n}")
+    return EXIT_OK
+
+
+def write_scenario(args: argparse.Namespace, m: SlotMatch, scenarios=None) -> list[str]:
+    """``--write``: the scenario that extends ``--scenario`` with the FMU in the slot
+    (quadfmu.swap), checked by reading it back before it is kept; the lines to print."""
+    from quadfmu import api, swap
+    from quadfmu.orchestrator.command import resolve_scenario_path
+
+    out = Path(args.write)
+    if out.suffix != ".toml":
+        raise BadInput(f"{out}: a scenario file's name ends in .toml")
+    base = resolve_scenario_path(args.scenario, scenarios)
+    if out.resolve() == Path(base).resolve():
+        raise BadInput(f"{out}: the scenario to write is the one it extends")
+    try:
+        sc = api.load_scenario(Path(base))
+        model = read_fmu(args.fmu)
+        system = api._resolved(sc.spec)
+        ref = api.known_model_name(Path(args.fmu), model.model_name) or swap.fmu_path_for(Path(args.fmu), out)
+        plan = swap.plan_swap(sc.spec, system, slots()[m.slot], m, model, ref, args.instance)
+    except (api.InputError, swap.SwapError) as e:
+        raise BadInput(str(e)) from None
+    via = f" through QuadConventions ({', '.join(plan.adapters)})" if plan.adapters else ""
+    plan.overlay = {"scenario": {"name": out.stem, "description": (
+        f"{sc.description.rstrip('.')}; {model.model_name} in the {m.slot} slot{via}")}, **plan.overlay}
+    command = f"quadfmu slot {m.slot} {Path(args.fmu).name} --write {out.name}" + \
+        (f" --scenario {args.scenario}" if args.scenario != "lemniscate" else "") + \
+        (f" --instance {args.instance}" if args.instance else "")
+    header = [f"{sc.name} with {model.model_name} in the {m.slot} slot{via}, written by `{command}` "
+              f"(docs/swapping.md): the scenario it extends, with the FMU '{plan.instance}' replaced, its "
+              "connections going to the variables they match, and what reads them reading those."]
+    header += [f"- {n}" for n in plan.notes]
+    if plan.not_applicable:
+        header.append(f"- n/a where the FMU lacks their signals: {', '.join(plan.not_applicable)}")
+    text = swap.scenario_toml(plan.overlay, swap.extends_path(Path(base), out), header)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    partial = out.with_name(out.name + ".partial.toml")
+    partial.write_text(text, encoding="utf-8")
+    try:                                     # read back and checked as a run checks it
+        api._check_variables(api.load_scenario(partial).spec)
+    except (api.InputError, api.ScenarioError) as e:
+        partial.unlink()
+        raise BadInput(f"{out}: the written scenario does not read back: {e}") from None
+    partial.replace(out)
+    return [f"wrote {out}: {sc.name} with {model.model_name} in the {m.slot} slot ('{plan.instance}')"
+            + (f", {len(plan.adapters)} adapter(s)" if plan.adapters else "")
+            + (f"; n/a: {', '.join(plan.not_applicable)}" if plan.not_applicable else "")]

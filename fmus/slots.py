@@ -78,6 +78,9 @@ class Slot:
     sampling: str                      # the step size and what the law assumes of it
     ports: tuple[SlotPort, ...]
     notes: tuple[str, ...] = field(default=())
+    #: start values of the FMU's state (causality parameter): quadfmu's and the names a foreign model
+    #: gives them; a scenario's values carry over to the foreign ones, in its conventions
+    initial: tuple[SlotPort, ...] = field(default=())
 
     @property
     def inputs(self) -> tuple[SlotPort, ...]:
@@ -262,8 +265,21 @@ def _plant() -> Slot:
         "substeps are its own affair, but it must hold the inputs constant over each step",
         tuple(ports),
         ("Parameters are the plant's own. The shipped scenarios set quadfmu's plant's (m, J_xx, J_yy, "
-         "J_zz, g, substeps, ground, p0_*, T_max, tau_max_*) and compare some with the controllers' "
-         "([[agree]]); a counterpart need not have any of them.",))
+         "J_zz, g, substeps, ground, p0_*, T_max, tau_max_*) for that model only (`models.QuadPlant`) and "
+         "compare some with the controllers' ([[agree]] for quadfmu's models); a counterpart need not "
+         "have any of them.",),
+        _plant_initial(_table(QuadPlant.PARAMETERS)))
+
+
+def _plant_initial(params) -> tuple[SlotPort, ...]:
+    """The plant's initial position and attitude, as start values a scenario carries over."""
+    return (
+        _port(params["p0"], "parameter", False, WORLD, "initial position",
+              aliases=("r0", "r_start", "p_start", "pos0", "position0", "r_init", "p_init", "pos_init",
+                       "r_ini", "initial_position", "x0")),
+        _port(params["q0"], "parameter", False, "body FRD to world NED", QUAT,
+              aliases=("q_start", "quat0", "q_init", "att0", "q_ini", "quat_init", "initial_attitude")),
+    )
 
 
 def _position(name="position") -> Slot:

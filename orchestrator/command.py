@@ -47,7 +47,9 @@ class LazyModels(Mapping):
 
     def _get(self) -> Mapping[str, Any]:
         if self._models is None:
-            self._models = dict(self._load())
+            models = self._load()
+            # a mapping is kept as it is (it may itself resolve some names only when asked)
+            self._models = models if isinstance(models, Mapping) else dict(models)
         return self._models
 
     def __getitem__(self, name: str) -> Any:

@@ -165,7 +165,7 @@ def _criteria_table(criteria: Sequence[CriterionResult], indent: str = "") -> li
     lines = []
     for c in criteria:
         if c.na:
-            lines.append(f"{indent}{c.name:<{w}}  {'n/a':>12} {c.op:>2} {_fmt(c.limit):<12} n/a ({c.na})")
+            lines.append(f"{indent}{c.name:<{w}}  {'n/a':>12} {c.op:>2} {_fmt(c.limit):<12} {c.na}")
             continue
         lines.append(f"{indent}{c.name:<{w}}  {_fmt(c.value):>12} {c.op:>2} {_fmt(c.limit):<12} "
                      f"{'PASS' if c.passed else 'FAIL'}")

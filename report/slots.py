@@ -103,14 +103,24 @@ def page(slot: Slot, lags: dict[str, int]) -> str:
             "quadfmu's master, a controller that reads the plant through the adapter samples it "
             f"{_steps(lags['gauss-seidel'])} later under Gauss-Seidel and {_steps(lags['jacobi'])} later "
             "under Jacobi than one that reads it directly. Under Jacobi each adapter on a path of the "
-            "loop adds that lag to the loop's.", ""]
-    lines += ["Required: the loop cannot fly without it. An optional input may be left out by a counterpart "
-              "(it does not use it); an optional output may be missing (its readers keep their inputs' "
-              "start values, and a criterion that reads it has nothing to evaluate).", ""]
+            "loop adds that lag to the loop's. A scenario that `quadfmu slot --write` writes tells a "
+            "controller that computes ahead the steps the adapters add, for Jacobi runs only "
+            "(`algorithms.jacobi`: QuadController's `horizon` = 1 + D_m + D_c and `preview` = 1 + D_c, "
+            "the sequencer's `lead` = 1 + D_c, with D_m adapters on the measured state's path and D_c on "
+            "the command's).", ""]
+    lines += ["Required: the loop cannot fly without it (a scenario that puts an FMU without it in the slot "
+              "is refused before the run, naming the port). An optional input may be left out by a "
+              "counterpart (it does not use it); an optional output may be missing (its readers keep their "
+              "inputs' start values, and a criterion that reads it is reported n/a with a note).", ""]
     if slot.inputs:
         lines += ["## Inputs (what the slot receives)", ""] + _table(slot.inputs) + [""]
     if slot.outputs:
         lines += ["## Outputs (what the slot gives)", ""] + _table(slot.outputs) + [""]
+    if slot.initial:
+        lines += ["## Start values (its initial state)", "",
+                  "Parameters of quadfmu's model that a scenario sets for the start; `quadfmu slot --write` "
+                  "gives their values to the foreign FMU's parameters of these names, in its conventions.", ""]
+        lines += _table(slot.initial) + [""]
     if adapted:
         lines += ["## What the conventions adapter converts", ""]
         bundles: dict[str, list[str]] = {}
@@ -124,7 +134,10 @@ def page(slot: Slot, lags: dict[str, int]) -> str:
             lines.append(f"- {', '.join(f'`{n}`' for n in names)}: {what[b]}.")
         lines += ["", "A world or body vector outside these paths (a_d, j_d, K_delta, ...) needs only a "
                   "signed permutation of its components in another frame (NED to ENU: (y, x, -z); FRD to "
-                  "FLU: (x, -y, -z)), which `quadfmu slot` lists for the connections.", ""]
+                  "FLU: (x, -y, -z)), which `quadfmu slot` lists and `--write` puts on the connections as "
+                  "a factor and an offset (applied by quadfmu's master, libcosim and Ecos; OMSimulator, the "
+                  "FMU Container and fmpy's SSP runner ignore them: "
+                  "[interop.md](../interop.md#conversions-on-connections)).", ""]
     for note in slot.notes:
         lines += [note, ""]
     return "\n".join(lines).rstrip() + "\n"
