@@ -22,7 +22,8 @@ fmpy's SSP runner all read (docs/interop.md has the table of who reads what):
 * every scenario parameter in two forms: as the start value of a configured copy of the
   FMU (its ``modelDescription.xml`` start values rewritten and the same values in
   ``resources/quadfmu-start.json``, which the quadfmu FMUs apply when they are
-  instantiated), which every runner reads, even one that skips parameter bindings
+  instantiated; two copies of one pythonfmu FMU with a GUID each, as libcosim unpacks one
+  FMU per GUID), which every runner reads, even one that skips parameter bindings
   (the toolbox's SSP reader) or drops String ones (OMSimulator); and, for Real, Integer
   and Boolean parameters, as an inline parameter binding (``ssd:ParameterValues`` with
   an ``ssv:ParameterSet`` named :data:`PARAMETER_SET`; with ``string_bindings`` the
@@ -161,15 +162,21 @@ def _start_text(type_: str, value: Any) -> str:
     return str(value)
 
 
-def configured_fmu(fmu: bytes | Path, values: list[tuple[Any, Any]]) -> bytes:
+def configured_fmu(fmu: bytes | Path, values: list[tuple[Any, Any]], instance: str | None = None) -> bytes:
     """A copy of an FMU (bytes or path) whose parameters ``values`` ((variable, value))
     start from those values: rewritten as the start values of its modelDescription.xml,
     and written as JSON to ``resources/START_FILE``, which the quadfmu FMUs apply when
-    they are instantiated. Every other file is copied unchanged."""
+    they are instantiated. With ``instance``, the copy gets a GUID of its own (derived from
+    the FMU's and the instance name), so that an engine that unpacks an FMU once per GUID
+    (libcosim) does not give two copies of one model each other's start values; only a
+    pythonfmu FMU's (its binary does not compare the GUID it is given with its own, as a
+    binary may). Every other file is copied unchanged."""
     data = fmu if isinstance(fmu, bytes) else Path(fmu).read_bytes()
     starts = {var.name: (var.type, value) for var, value in values}
     out = io.BytesIO()
     with zipfile.ZipFile(io.BytesIO(data)) as zin, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zout:
+        if not any(n.startswith("resources/pythonfmu/") for n in zin.namelist()):
+            instance = None
         for item in zin.infolist():
             if item.filename == f"resources/{START_FILE}":
                 continue
@@ -189,12 +196,23 @@ def configured_fmu(fmu: bytes | Path, values: list[tuple[Any, Any]]) -> bytes:
                 missing = sorted(set(starts) - found)
                 if missing:
                     raise ValueError(f"the FMU has no variables {missing}")
+                if instance is not None and md.get("guid"):
+                    md.set("guid", _instance_guid(md.get("guid"), instance))
                 body = ET.tostring(md, encoding="UTF-8", xml_declaration=True)
             zout.writestr(item, body)
         payload = {name: (float(v) if t == "Real" else int(v) if t == "Integer" else
                           bool(v) if t == "Boolean" else str(v)) for name, (t, v) in starts.items()}
         zout.writestr(f"resources/{START_FILE}", json.dumps(payload, indent=1, sort_keys=True))
     return out.getvalue()
+
+
+def _instance_guid(guid: str, instance: str) -> str:
+    """A GUID for an instance's copy of an FMU: a name-based UUID of the FMU's GUID and the
+    instance name, in the FMU's notation (braces kept)."""
+    import uuid
+    braced = guid.startswith("{") and guid.endswith("}")
+    new = str(uuid.uuid5(uuid.NAMESPACE_OID, f"{guid}/{instance}"))
+    return "{" + new + "}" if braced else new
 
 
 def system_connectors(system) -> tuple[list[tuple[str, str, Any]], list[tuple[str, Any]]]:
@@ -355,6 +373,11 @@ def export_ssp(scenario, out, resolver=None, variant: str | None = None,
             raise ValueError(f"{sc.file}: the String parameters {', '.join(dropped)} would be lost: "
                              f"keep the configured FMUs or write String bindings")
     files = _unique_file_names(paths, configured)
+    # copies of one FMU with different start values: each its own GUID (see configured_fmu)
+    sources: dict[Path, list[str]] = {}
+    for name in configured:
+        sources.setdefault(paths[name].resolve(), []).append(name)
+    shared = {name for names in sources.values() if len(names) > 1 for name in names}
     root = build_ssd(system, refs, files, component_order(system, plan), system_connectors,
                      plan.algorithm, string_bindings)
     ET.indent(root, space="  ")
@@ -370,7 +393,8 @@ def export_ssp(scenario, out, resolver=None, variant: str | None = None,
                 continue
             written.add(fname)
             if name in configured:
-                zf.writestr(f"resources/{fname}", configured_fmu(paths[name], system.parameters[name]))
+                zf.writestr(f"resources/{fname}", configured_fmu(paths[name], system.parameters[name],
+                                                                 name if name in shared else None))
             else:
                 zf.write(paths[name], f"resources/{fname}")
     tmp.replace(out)

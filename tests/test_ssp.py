@@ -515,3 +515,34 @@ def test_built_fmus_only_with_string_bindings(quad_fmus, tmp_path):
     with zipfile.ZipFile(out) as zf:
         packed = zf.read(exp.components["reference"].source)
     assert packed == Path(quad_fmus["QuadReference"]).read_bytes()
+
+
+def test_copies_of_one_fmu_get_guids_of_their_own_and_libcosim_runs_each_with_its_start_values(quad_fmus,
+                                                                                                  tmp_path):
+    """lemniscate-conventions has four QuadConventions with different String parameters, which only
+    the configured copies carry (no String bindings): each copy has a GUID of its own (libcosim
+    unpacks one FMU per GUID, and gave every copy the first's start values), the other FMUs keep
+    theirs, and libcosim's record of the archive is ours, every adapter output included."""
+    import dataclasses
+    import io
+    from xml.etree import ElementTree as ET
+    engines.require("libcosim")
+    sc = read_scenario(ROOT / "scenarios" / "lemniscate-conventions.toml")
+    out = ssp.export_ssp(sc, tmp_path / "c.ssp", quad_fmus, algorithm="jacobi", n_steps=5)
+    guids = {}
+    with zipfile.ZipFile(out) as zf:
+        for name in zf.namelist():
+            if name.endswith(".fmu"):
+                with zipfile.ZipFile(io.BytesIO(zf.read(name))) as fmu:
+                    guids[name] = ET.fromstring(fmu.read("modelDescription.xml")).get("guid")
+    adapters = [g for n, g in guids.items() if "QuadConventions" in n]
+    assert len(adapters) == len(set(adapters)) == 4
+    built = {n: ET.fromstring(zipfile.ZipFile(p).read("modelDescription.xml")).get("guid") for n, p in quad_fmus.items()}
+    assert all(g == built["QuadPlant"] for n, g in guids.items() if "QuadPlant" in n)
+    ours = run_scenario(dataclasses.replace(sc, stop_time=sc.start_time + 5 * sc.step_size), resolver=quad_fmus,
+                        algorithm="jacobi")
+    names = [n for n in ours.names if n.split(".")[0] in ("state_enu", "state_ned", "command_rotors", "command_thrust")]
+    assert {n.split(".")[0] for n in names} == {"state_enu", "state_ned", "command_rotors", "command_thrust"}
+    run = masters.run_libcosim(masters.system_from_ssp(out, names, events=False), ssp=out)
+    for n in names:
+        assert np.array_equal(run.signal(n)[:5], ours.exchanged[:5, ours.names.index(n)]), n

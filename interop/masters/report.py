@@ -70,6 +70,8 @@ def criteria_lines(rep: dict, markdown: bool) -> tuple[list[str], bool]:
     names = [c.name for c in first]
 
     def cell(cr) -> str:
+        if getattr(cr, "na", ""):
+            return "n/a"
         return _fmt_value(cr.value) + ("" if cr.passed else " FAIL")
 
     if markdown:
