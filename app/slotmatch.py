@@ -750,7 +750,7 @@ def write_scenario(args: argparse.Namespace, m: SlotMatch, scenarios=None) -> li
     plan.overlay = {"scenario": {"name": out.stem, "description": (
         f"{sc.description.rstrip('.')}; {model.model_name} in the {m.slot} slot{via}")}, **plan.overlay}
     command = f"quadfmu slot {m.slot} {Path(args.fmu).name} --write {out.name}" + \
-        (f" --scenario {args.scenario}" if args.scenario != "lemniscate" else "") + \
+        (f" --scenario {sc.name}" if sc.name != "lemniscate" else "") + \
         (f" --instance {args.instance}" if args.instance else "")
     header = [f"{sc.name} with {model.model_name} in the {m.slot} slot{via}, written by `{command}` "
               f"(docs/swapping.md): the scenario it extends, with the FMU '{plan.instance}' replaced, its "
