@@ -410,8 +410,9 @@ def _check_variables(spec) -> None:
         refs = _refs(spec, fmus)
         if refs is None:
             continue
+        check_slots(spec, fmus, refs, None)
         system = resolve_system(spec, {k: info for k, (_, info) in refs.items()}, variant, fmus)
-        check_slots(system, refs)
+        check_slots(spec, fmus, refs, system)
 
 
 def _resolved(spec):
@@ -423,13 +424,13 @@ def _resolved(spec):
     return resolve_system(spec, {k: info for k, (_, info) in refs.items()}, None, spec.fmus)
 
 
-def check_slots(system, refs) -> None:
-    """quadfmu's check of a resolved system before a run: an FMU that names its slot and is
-    not one of quadfmu's models has every required port of the slot's contract, and connects
-    it (quadfmu.swap.check_slots); else a ScenarioError of one line naming the port."""
+def check_slots(spec, fmus, refs, system=None) -> None:
+    """quadfmu's check of a system before a run: an FMU that names its slot and is not one of
+    quadfmu's models has every required port of the slot's contract, and connects it
+    (quadfmu.swap.check_slots); else a ScenarioError of one line naming the port."""
     from quadfmu import swap
     from quadfmu.fmus.slots import slots
-    swap.check_slots(slots(), set(_builder().SLAVES), system, refs)
+    swap.check_slots(slots(), set(_builder().SLAVES), spec, fmus, refs, system)
 
 
 def known_model_name(path: Path, model_name: str) -> str | None:

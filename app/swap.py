@@ -522,18 +522,17 @@ def fmu_path_for(path: Path, written: Path) -> str:
     return extends_path(path, written)
 
 
-def check_slots(slot_table, own_models, system, refs) -> None:
-    """quadfmu's check of a resolved system before a run: every FMU that names its slot and is
-    not one of quadfmu's models for it must have each of the slot's required ports (matched as
-    ``quadfmu slot`` matches them) and connect the variables that carry it. A ScenarioError of
-    one line names the port."""
+def check_slots(slot_table, own_models, sc, fmus, refs, system=None) -> None:
+    """quadfmu's check of a system before a run: every FMU that names its slot and is not one
+    of quadfmu's models must have each of the slot's required ports (matched as ``quadfmu slot``
+    matches them) and, once the system is resolved (``system``), connect the variables that
+    carry them. A ScenarioError of one line names the port."""
     from quadfmu import slotmatch
-    sc = system.scenario
-    for name, spec in system.fmus.items():
+    for name, spec in fmus.items():
         slot = slot_table.get(spec.slot) if spec.slot else None
         if slot is None:
             continue
-        info = system.infos[name]
+        info = refs[name][1]
         if info.model_name in slot.ours or info.model_name in own_models:
             continue
         ref = refs[name][0]
@@ -550,6 +549,8 @@ def check_slots(slot_table, own_models, system, refs) -> None:
             if pm.status == "missing":
                 raise sc.error(f"{spec.key}", f"{info.model_name} ({Path(ref).name}) lacks the {slot.name} slot's "
                                               f"required port '{port.name}' ({port.description})")
+            if system is None:
+                continue
             linked = {link.dst.name for link in system.links if link.dst_fmu == name} if port.causality == "input" \
                 else {link.src.name for link in system.links if link.src_fmu == name}
             loose = [v for v in pm.foreign if v not in linked]

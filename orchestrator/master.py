@@ -250,9 +250,10 @@ def resolve_fmus(scenario: ScenarioSpec, fmus: Mapping[str, FmuSpec], resolver: 
 
 def prepare_system(scenario: ScenarioSpec, resolver: Resolver | None = None, in_process: bool = False,
                    variant: str | None = None, algorithm: str | None = None,
-                   check: Callable[[ResolvedSystem, Mapping[str, tuple[Any, ModelInfo]]], None] | None = None):
-    """Resolve FMUs and variables and order the units; raises ScenarioError. ``check(system,
-    refs)``, an application's own checks of the resolved system, may raise one too."""
+                   check: Callable[..., None] | None = None):
+    """Resolve FMUs and variables and order the units; raises ScenarioError. ``check(scenario,
+    fmus, refs, system)``, an application's own checks, may raise one too: it is called once
+    the FMUs' model descriptions are read (``system`` None) and again with the resolved system."""
     algorithm = algorithm or scenario.algorithm
     if algorithm not in ALGORITHMS:
         raise scenario.error("scenario.algorithm", f"{algorithm!r} is not one of "
@@ -260,9 +261,11 @@ def prepare_system(scenario: ScenarioSpec, resolver: Resolver | None = None, in_
     fmus = scenario.fmus_for_variant(variant)
     refs = resolve_fmus(scenario, fmus, resolver, in_process)
     check_model_names(scenario, fmus, {n: info for n, (_, info) in refs.items()}, resolver)
+    if check is not None:
+        check(scenario, fmus, refs, None)
     system = resolve_system(scenario, {n: info for n, (_, info) in refs.items()}, variant, fmus, algorithm)
     if check is not None:
-        check(system, refs)
+        check(scenario, fmus, refs, system)
     plan = make_plan(system, algorithm)
     return refs, system, plan
 
