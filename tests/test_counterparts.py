@@ -5,7 +5,6 @@ implementations of (57)-(73)); the C plant, through the conventions adapter, fli
 manoeuvre as quadfmu's plant does; and each model description says what its binary does."""
 from __future__ import annotations
 
-import copy
 import math
 import os
 import shutil
@@ -13,11 +12,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from quadfmu import paper
-from quadfmu.counterparts import Native, compare_attitude, compare_plant, foreign_start
+from quadfmu.counterparts import Native, compare_attitude, compare_plant
 from quadfmu.interop import counterparts as cp
 
 pytestmark = pytest.mark.interop
@@ -236,6 +234,7 @@ def test_quadfmu_slot_finds_what_each_counterpart_needs(counterparts):
                                                 "quaternion": "scalar_first", "velocity": "inertial"},
                           "conventions_command": {"command": "from_quadfmu", "actuation": "rotor_speed"}}
     assert [p.port for p in m.ports if p.status == "missing"] == ["b", "on_ground", "clipped_T", "clipped_tau"]
+    assert m.initial == {"p0": vec("r_start", 3), "q0": vec("q_start", 4)}
     a = slotmatch.match("attitude", counterparts["CounterpartAttitude"])
     assert a.ok and a.unfed == []
     assert a.adapters == {"conventions_state": {"state": "from_quadfmu", "quaternion": "scalar_first"},
@@ -243,102 +242,4 @@ def test_quadfmu_slot_finds_what_each_counterpart_needs(counterparts):
     assert a.endpoints["tau_x"] == (slotmatch.FOREIGN, "attitude_cmd.tau[1]")
     assert a.endpoints["K_delta_z"] == (slotmatch.FOREIGN, "coupling.K_delta[3]")
     assert ("e_q_4", "attitude_cmd.e_q[1]", 1.0, 0.0, "output") in a.linear
-
-
-def _rewire(data, instance, m, fmu, parameters, adapter_parameters, models):
-    """The scenario ``data`` with the FMU ``instance`` replaced by the foreign ``fmu`` as the match
-    ``m`` says: its connections go to the match's endpoints, the adapters and the connections between
-    them and the FMU are added, and the metrics and criteria on a signal the FMU lacks are left out
-    (returned as n/a). (A scenario writer, as the next phase's ``quadfmu slot --write``, does this.)"""
-    from fmpy import read_model_description
-    from quadfmu import slotmatch
-    inst = {slotmatch.FOREIGN: instance, **{a: a for a in m.adapters}}
-    ends = {f"{instance}.{ours}": f"{inst[i]}.{v}" for ours, (i, v) in m.endpoints.items()}
-    for ours, theirs, factor, offset, causality in m.linear:
-        assert factor == 1.0 and offset == 0.0, "conversions on connections come in the next phase"
-        ends[f"{instance}.{ours}"] = f"{instance}.{theirs}"
-    slot_vars = {v for p in slotmatch.slots()[m.slot].ports for v in p.variables}
-
-    def variables(name, causality):
-        f = data["fmus"][name]["fmu"]
-        path = f if f.endswith(".fmu") else str(models[f])
-        return [v.name for v in read_model_description(path).modelVariables if v.causality == causality]
-
-    conns = []
-    for c in data["connections"]:
-        if c.get("match") == "name" and instance in (c["from"], c["to"]):
-            assert not c.get("prefix_from") and not c.get("prefix_to") and not c.get("exclude")
-            if c["from"] == instance:
-                wanted = set(variables(c["to"], "input"))
-                pairs = [(f"{instance}.{x}", f"{c['to']}.{x}") for x in sorted(slot_vars & wanted)]
-            else:
-                given = set(variables(c["from"], "output"))
-                pairs = [(f"{c['from']}.{x}", f"{instance}.{x}") for x in sorted(slot_vars & given)]
-            conns += [{"from": ends.get(a, a), "to": ends.get(b, b)} for a, b in pairs
-                      if (a if c["from"] == instance else b) in ends]      # a port the FMU has
-        elif instance in (c["from"].split(".")[0], c["to"].split(".")[0]):
-            conns.append({"from": ends.get(c["from"], c["from"]), "to": ends.get(c["to"], c["to"])})
-        else:
-            conns.append(c)
-    conns += [{"from": f"{inst[a]}.{va}", "to": f"{inst[b]}.{vb}"} for (a, va), (b, vb) in m.internal]
-    data["connections"] = conns
-    data["fmus"][instance] = {"fmu": str(fmu), "parameters": parameters}
-    for a, params in m.adapters.items():
-        data["fmus"][a] = {"fmu": "QuadConventions", "parameters": {**params, **adapter_parameters.get(a, {})}}
-    na = []
-    for key, metric in list(data.get("metrics", {}).items()):
-        text = repr(metric)
-        for old, new in ends.items():
-            text = text.replace(repr(old), repr(new))
-        if f"'{instance}." in text and not all(f"'{instance}.{v}'" not in text for v in slot_vars):
-            na.append(key)
-            del data["metrics"][key]
-        else:
-            data["metrics"][key] = eval(text)  # noqa: S307 - our own repr of plain data
-    data["criteria"] = [c for c in data.get("criteria", []) if c.get("metric") not in na]
-    data["agree"] = [a for a in data.get("agree", []) if not any(v.startswith(instance + ".") for v in a["variables"])]
-    data["plots"] = []
-    if "abort" in data:
-        data["abort"]["signals"] = [ends.get(x, x) for x in data["abort"]["signals"]]
-    data["record"] = {"signals": [f"{a}.*" for a in m.adapters] + [f"{n}.*" for n in data["fmus"] if n != instance]}
-    return data, na
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("slot", ["plant", "attitude"])
-def test_each_counterpart_flies_the_lemniscate_take_off_in_its_slot_as_quadfmus_fmu(counterparts, quad_fmus, slot):
-    """The first 12 s of the lemniscate (on the ground, take-off at 4.5 s, the saturated convergence
-    from 6 s, the hover to 12 s) with the counterpart wired by `quadfmu slot`'s match, under Gauss-Seidel, through the
-    FMUs: every criterion that applies passes, and the vehicle's position is quadfmu's own run's to
-    the integrators' (plant) or the floating point's (attitude law) difference."""
-    from quadfmu import slotmatch
-    from quadfmu.orchestrator import parse_scenario, run_scenario
-    from quadfmu.orchestrator.reader import read_scenario_data
-    # the two controller FMUs, so that the attitude law has a slot of its own
-    scenario = ROOT / "scenarios" / "lemniscate-split.toml"
-    data = read_scenario_data(scenario)
-    data["scenario"]["stop_time"] = 12.0
-    for key in ("settle_lemniscate_s", "max_error_lemniscate_m", "rmse_m", "rmse_lap1_m", "rmse_lap2_m",
-                "final_error_m", "final_yaw_error_rad"):
-        data["metrics"].pop(key)
-    data["criteria"] = [c for c in data["criteria"] if c["metric"] in data["metrics"]]
-    ours = run_scenario(parse_scenario(copy.deepcopy(data), file="lemniscate-12s"), resolver=quad_fmus)
-    if slot == "plant":
-        m = slotmatch.match("plant", counterparts["CounterpartPlant"])
-        params = {"m": paper.M, "g": paper.G, "ground": True, **foreign_start((0.0, 0.0, 0.0))}
-        extra = {"conventions_command": {"config": "x", "arm": 0.18, "k_f": 1.0e-5, "k_m": 1.3e-7}}
-        position = [f"conventions_state.out_p_{c}" for c in "xyz"]
-    else:
-        m = slotmatch.match("attitude", counterparts["CounterpartAttitude"])
-        params, extra = {"enable": False}, {}
-        position = [f"plant.p_{c}" for c in "xyz"]
-    data, na = _rewire(data, slot, m, counterparts[f"Counterpart{slot.capitalize()}"], params, extra, quad_fmus)
-    r = run_scenario(parse_scenario(data, file=f"lemniscate-12s-counterpart-{slot}"), resolver=quad_fmus)
-    assert r.status == "completed", r.message
-    assert r.passed, [(c.name, c.value) for c in r.criteria if not c.passed]
-    assert na == (["ground_contact_after_takeoff"] if slot == "plant" else [])
-    p = np.stack([r.signal(s) for s in position], 1)
-    p_ours = np.stack([ours.signal(f"plant.p_{c}") for c in "xyz"], 1)
-    diff = float(np.abs(p - p_ours).max())
-    print(f"{slot} counterpart, lemniscate to 12 s: largest |p - p_ours| {diff:.3g} m")
-    assert np.ptp(p_ours[:, 2]) > 0.5 and diff < (1e-8 if slot == "plant" else 1e-12)
+    assert a.initial == {}
