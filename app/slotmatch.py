@@ -578,8 +578,9 @@ def _match(slot: Slot, model: ForeignModel) -> SlotMatch:
             if params.get(k) == _QUADFMU[k]:
                 del params[k]                       # the adapter's default: quadfmu's own
         if "actuation" in params:
-            notes.append(f"set the config, arm, k_f and k_m (rotor speeds) or kappa (rotor thrusts) of the "
-                         f"adapter {inst} to the foreign model's rotors")
+            notes.append(f"the adapter {inst} needs the foreign model's rotors: config, arm, k_f and k_m (rotor "
+                         "speeds) or kappa (rotor thrusts); --write reads them from the FMU's parameters of "
+                         "those names (arm also as l), config stays 'x'")
     # ports outside the adapters' bundles: direct, or a signed permutation for a frame change
     for sp in slot.ports:
         pm = by_port[sp.name]

@@ -89,7 +89,9 @@ def criteria_lines(rep: dict, markdown: bool) -> tuple[list[str], bool]:
     failed = False
     for c in judged:
         bad = [cr.name for cr in c.criteria if not cr.passed]
+        na = sum(1 for cr in c.criteria if getattr(cr, "na", ""))
         failed = failed or bool(bad)
-        lines.append(f"# {c.label}: {len(c.criteria) - len(bad)} of {len(c.criteria)} criteria pass"
+        lines.append(f"# {c.label}: {len(c.criteria) - len(bad) - na} of {len(c.criteria) - na} criteria "
+                     f"{'that apply ' if na else ''}pass" + (f" ({na} n/a)" if na else "")
                      + (f"; failing: {'; '.join(bad)}" if bad else ""))
     return lines, failed
