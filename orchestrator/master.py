@@ -220,6 +220,9 @@ def resolve_fmus(scenario: ScenarioSpec, fmus: Mapping[str, FmuSpec], resolver: 
             if ref is None:
                 raise scenario.error(key, f"unknown FMU model {spec.fmu!r}{_known_models(resolver)}")
         if in_process:
+            if isinstance(ref, (str, Path)) and str(ref).lower().endswith(".fmu"):
+                raise scenario.error(key, f"{spec.fmu!r} is the FMU file {Path(ref).name}, which runs through FMI "
+                                          "only; in-process runs need a pythonfmu Fmi2Slave subclass")
             if not _is_slave_class(ref):
                 raise scenario.error(key, f"the resolver gave {type(ref).__name__} for {spec.fmu!r}; "
                                           "in-process runs need a pythonfmu Fmi2Slave subclass")
