@@ -212,23 +212,22 @@ def plan_swap(spec: ScenarioSpec, system, slot, match, model, fmu_ref: str, inst
             conns.append(c)
             continue
         for link in links:
-            src, dst = f"{link.src_fmu}.{link.src.name}", f"{link.dst_fmu}.{link.dst.name}"
-            f, o = link.factor, link.offset
-            if link.src_fmu == inst:
-                e = ends.get(link.src.name)
-                if e is None:
-                    lost.append(src)
+            conv = (link.factor, link.offset)
+            named = {}
+            for side, (fmu, var) in (("from", (link.src_fmu, link.src.name)), ("to", (link.dst_fmu, link.dst.name))):
+                named[side] = f"{fmu}.{var}"
+                if fmu != inst:
                     continue
-                src = f"{e[0]}.{e[1]}"
-                f, o = f * e[2], f * e[3] + o           # ours = e_f theirs + e_o; dst = f ours + o
-            if link.dst_fmu == inst:
-                e = ends.get(link.dst.name)
+                e = ends.get(var)
                 if e is None:
-                    lost.append(dst)
-                    continue
-                dst = f"{e[0]}.{e[1]}"
-                f, o = e[2] * f, e[2] * o + e[3]        # theirs = e_f (f x + o) + e_o
-            conns.append(_connection(src, dst, f, o))
+                    lost.append(named[side])
+                    break
+                named[side] = f"{e[0]}.{e[1]}"
+                # an output of the slot is e_f theirs + e_o, then the connection's map; an input
+                # takes the connection's map, then e_f x + e_o
+                conv = _compose(conv, e[2:]) if side == "from" else _compose(e[2:], conv)
+            else:
+                conns.append(_connection(named["from"], named["to"], *conv))
     for (a, va), (b, vb) in match.internal:
         conns.append(_connection(f"{names[a]}.{va}", f"{names[b]}.{vb}", 1.0, 0.0))
     if lost:
@@ -389,6 +388,11 @@ def _start(v) -> Any:
         return int(float(v.start))
     except (TypeError, ValueError):
         return 0
+
+
+def _compose(outer: tuple[float, float], inner: tuple[float, float]) -> tuple[float, float]:
+    """(factor, offset) of x -> outer(inner(x)), each x -> factor x + offset."""
+    return outer[0] * inner[0], outer[0] * inner[1] + outer[1]
 
 
 def _connection(src: str, dst: str, factor: float, offset: float) -> dict:

@@ -119,7 +119,8 @@ def test_a_metric_for_a_model_another_model_lacks_the_signals_of_is_n_a_with_a_n
     assert x_crit.na == note and x_crit.passed and t_crit.na == "" and t_crit.passed
     assert r.claims[0].verdict == "n/a" and r.claims[0].na == note
     from quadfmu.orchestrator.outputs import format_summary, run_dict
-    assert f"<= 10           {note}" in format_summary(_metric_scenario("OrchFxGain"), r)
+    summary = format_summary(_metric_scenario("OrchFxGain"), r)
+    assert f"x stays below 10            n/a  < 10           {note}" in summary
     d = run_dict(_metric_scenario("OrchFxGain"), r)
     assert d["final_x"] is None and d["notes"]["final_x"] == [note] and d["criteria"][0]["na"] == note
     lag = run_scenario(_metric_scenario("OrchFxLag"), resolver=fx_classes, in_process=True)

@@ -45,8 +45,8 @@ MODELS = {
 ORCHESTRATOR = tuple(m for m in MODELS if m.startswith("OrchFx"))
 COMPLIANCE = tuple(m for m in MODELS if m.startswith("Qfx"))
 SWEEP = tuple(m for m in MODELS if m.startswith("SweepFx"))
-#: modules a script imports from this folder, bundled into its FMU
-_SHARED = {"qfx_": ("qfx_base.py",)}
+#: modules a script imports from this folder, bundled into its FMU (by family or by script)
+_SHARED = {"qfx_": ("qfx_base.py",), "orch_fx_lag": ("orch_fx_integrator.py",)}
 #: the compliance fixtures declare FMU-state support, which the state checks exercise
 _OPTIONS = {"qfx_": {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}}
 
@@ -86,7 +86,7 @@ def fmus(names=None) -> dict[str, Path]:
             continue
         module = MODELS[name]
         family = module[:module.index("_") + 1]
-        shared = [HERE / f for f in _SHARED.get(family, ())]
+        shared = [HERE / f for f in _SHARED.get(family, ()) + _SHARED.get(module, ())]
         path = Path(FmuBuilder.build_FMU(HERE / f"{module}.py", dest=_folder() / f"{name}.fmu",
                                          project_files=shared, **_OPTIONS.get(family, {})))
         so = _loader()
