@@ -430,7 +430,7 @@ def check_slots(spec, fmus, refs, system=None) -> None:
     (quadfmu.swap.check_slots); else a ScenarioError of one line naming the port."""
     from quadfmu import swap
     from quadfmu.fmus.slots import slots
-    swap.check_slots(slots(), set(_builder().SLAVES), spec, fmus, refs, system)
+    swap.check_slots(slots(), spec, fmus, refs, system)
 
 
 def known_model_name(path: Path, model_name: str) -> str | None:

@@ -526,18 +526,18 @@ def fmu_path_for(path: Path, written: Path) -> str:
     return extends_path(path, written)
 
 
-def check_slots(slot_table, own_models, sc, fmus, refs, system=None) -> None:
+def check_slots(slot_table, sc, fmus, refs, system=None) -> None:
     """quadfmu's check of a system before a run: every FMU that names its slot and is not one
-    of quadfmu's models must have each of the slot's required ports (matched as ``quadfmu slot``
-    matches them) and, once the system is resolved (``system``), connect the variables that
-    carry them. A ScenarioError of one line names the port."""
+    of quadfmu's models for it (the slot's ``ours``) must have each of the slot's required ports
+    (matched as ``quadfmu slot`` matches them) and, once the system is resolved (``system``),
+    connect the variables that carry them. A ScenarioError of one line names the port."""
     from quadfmu import slotmatch
     for name, spec in fmus.items():
         slot = slot_table.get(spec.slot) if spec.slot else None
         if slot is None:
             continue
         info = refs[name][1]
-        if info.model_name in slot.ours or info.model_name in own_models:
+        if info.model_name in slot.ours:
             continue
         ref = refs[name][0]
         if not isinstance(ref, (str, os.PathLike)):
