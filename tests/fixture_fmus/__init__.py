@@ -1,7 +1,8 @@
 """The small FMUs the tests build, one pythonfmu script per model in this folder.
 
 * ``orch_fx_*``: the orchestrator's fixtures (a source, a gain, an integrator, an FMU that
-  stops the run, one that refuses its parameters, one with Integer and Boolean signals), for the master, scenario and output tests;
+  stops the run, one that refuses its parameters, one with Integer and Boolean signals, an
+  integrator that declares no output dependencies), for the master, scenario and output tests;
 * ``qfx_*``: the compliance checks' fixtures, a well-made FMU and six with one defect each,
   all subclasses of ``qfx_base.QfxBase``;
 * ``sweep_fx_*``: the sweep's fixture, a ramp whose parameters make it fail, raise, crash its
@@ -31,6 +32,7 @@ MODELS = {
     "OrchFxStopper": "orch_fx_stopper",
     "OrchFxPicky": "orch_fx_picky",
     "OrchFxSwitch": "orch_fx_switch",
+    "OrchFxLag": "orch_fx_lag",
     "QfxGood": "qfx_good",
     "QfxLeakyState": "qfx_leaky_state",
     "QfxGlobal": "qfx_global",
@@ -43,8 +45,8 @@ MODELS = {
 ORCHESTRATOR = tuple(m for m in MODELS if m.startswith("OrchFx"))
 COMPLIANCE = tuple(m for m in MODELS if m.startswith("Qfx"))
 SWEEP = tuple(m for m in MODELS if m.startswith("SweepFx"))
-#: modules a script imports from this folder, bundled into its FMU
-_SHARED = {"qfx_": ("qfx_base.py",)}
+#: modules a script imports from this folder, bundled into its FMU (by family or by script)
+_SHARED = {"qfx_": ("qfx_base.py",), "orch_fx_lag": ("orch_fx_integrator.py",)}
 #: the compliance fixtures declare FMU-state support, which the state checks exercise
 _OPTIONS = {"qfx_": {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}}
 
@@ -84,7 +86,7 @@ def fmus(names=None) -> dict[str, Path]:
             continue
         module = MODELS[name]
         family = module[:module.index("_") + 1]
-        shared = [HERE / f for f in _SHARED.get(family, ())]
+        shared = [HERE / f for f in _SHARED.get(family, ()) + _SHARED.get(module, ())]
         path = Path(FmuBuilder.build_FMU(HERE / f"{module}.py", dest=_folder() / f"{name}.fmu",
                                          project_files=shared, **_OPTIONS.get(family, {})))
         so = _loader()
