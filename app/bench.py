@@ -78,8 +78,8 @@ def _timed_class(cls: type, acc: dict) -> type:
             finally:
                 acc["unit"] += clock() - t0
 
-        def _bind_model(self):
-            call = super()._bind_model()
+        def _bind_model(self, name=None):
+            call = super()._bind_model(name)
 
             def timed_call(t, h):
                 t0 = clock()

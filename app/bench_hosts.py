@@ -53,7 +53,8 @@ OMS_ENV = "OMS_BIN"
 def events_variant(path: Path):
     """The scenario with its sequencer FMU replaced by ``[[events]]``: every input the
     sequencer drives (connections matched by name) starts at the sequencer's initial value and
-    is set at each of its switches' times. Raises ValueError when the scenario has no
+    is set at each of its switches' times, ``lead`` steps early when the sequencer has a lead
+    (controllers/sequence.py). Raises ValueError when the scenario has no
     sequencer or wires it otherwise."""
     from quadfmu.fmus import build
     from quadfmu.orchestrator.reader import parse_scenario, read_scenario_data
@@ -67,6 +68,7 @@ def events_variant(path: Path):
     classes = build.slave_classes()
     params = {n: start for port in classes[SEQUENCER].PARAMETERS for n, start, _ in port.variables}
     params.update(fmus[seq].get("parameters", {}))
+    shift = int(params.get("lead", 0)) * float(data["scenario"]["step_size"])
     events: dict[float, dict[str, object]] = {}
     kept = []
     for conn in data.get("connections", []):
@@ -82,7 +84,7 @@ def events_variant(path: Path):
                 continue
             fmus[target].setdefault("parameters", {})[channel] = params[f"{channel}0"]
             for k in range(1, int(params[f"{channel}_count"]) + 1):
-                events.setdefault(float(params[f"{channel}_t_{k}"]), {})[f"{target}.{channel}"] = params[f"{channel}_{k}"]
+                events.setdefault(float(params[f"{channel}_t_{k}"]) - shift, {})[f"{target}.{channel}"] = params[f"{channel}_{k}"]
     del fmus[seq]
     data["connections"] = kept
     data["events"] = list(data.get("events", [])) + [{"time": t, "set": s} for t, s in sorted(events.items())]

@@ -33,11 +33,12 @@ def _short(tmp_path: Path, stop: float) -> Path:
 
 def test_the_events_variant_flies_what_the_sequencer_flies(quad_classes, tmp_path):
     """The sequencer left out and its switches given as [[events]]: every signal both runs record
-    is bit-identical (the controllers see the same mode and enable at every point)."""
+    is bit-identical (the controllers see the same mode and enable at every point; the
+    lemniscate's sequencer has lead 1, so its switches at 4.5 and 6 s are events a step early)."""
     path = _short(tmp_path, 8.0)
     variant = bench_hosts.events_variant(path)
     assert not any(spec.fmu == bench_hosts.SEQUENCER for spec in variant.fmus.values())
-    assert [e.time for e in variant.events] == [4.5, 6.0]
+    assert [e.time for e in variant.events] == [4.5 - 0.01, 6.0 - 0.01]
     a = run_scenario(path, resolver=quad_classes, in_process=True, plots=False)
     b = run_scenario(variant, resolver=quad_classes, in_process=True, plots=False)
     assert a.status == b.status == "completed"

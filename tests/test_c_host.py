@@ -37,7 +37,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 LEMNISCATE = ROOT / "scenarios" / "lemniscate.toml"
 # the split loop (position and attitude controllers as two FMUs): the position controller's
-# baselines follow its instance "position"
+# baselines follow its instance "controller"
 LEMNISCATE_SPLIT = ROOT / "scenarios" / "lemniscate-split.toml"
 CLEAN = {"PATH": "/usr/bin:/bin"}
 BASELINES = ("QuadPositionNested", "QuadPositionComponentwise", "QuadPositionComponentwiseRobust")
@@ -142,7 +142,7 @@ def test_all_eight_fmus_in_one_process_exit_0_every_time(host, loaded_fmus, tmp_
     error e_p from the same inputs as ours."""
     followers = {n: loaded_fmus[n] for n in BASELINES}
     names = write_plan(LEMNISCATE_SPLIT, loaded_fmus, "gauss-seidel", tmp_path / "plan.txt", tmp_path / "unzip",
-                       n_steps=1500, followers=followers)
+                       n_steps=1500, followers=followers, follow="controller")
     ref = run_scenario(LEMNISCATE_SPLIT, resolver=loaded_fmus, algorithm="gauss-seidel", plots=False)
     assert ref.status == "completed", ref.message
     own = len(ref.names)
@@ -155,7 +155,7 @@ def test_all_eight_fmus_in_one_process_exit_0_every_time(host, loaded_fmus, tmp_
     col = {n: i + 1 for i, n in enumerate(names)}
     for b in BASELINES:
         for axis in "xyz":
-            assert np.array_equal(data[:, col[f"{b}.e_p_{axis}"]], data[:, col[f"position.e_p_{axis}"]])
+            assert np.array_equal(data[:, col[f"{b}.e_p_{axis}"]], data[:, col[f"controller.e_p_{axis}"]])
         assert np.isfinite(data[:, [col[n] for n in names if n.startswith(b)]]).all()
 
 
@@ -165,7 +165,7 @@ def test_valgrind_finds_no_memory_error_up_to_exit(host, loaded_fmus, tmp_path):
     valgrind = require_tool("valgrind", "apt-get install valgrind")
     followers = {n: loaded_fmus[n] for n in BASELINES}
     write_plan(LEMNISCATE_SPLIT, loaded_fmus, "gauss-seidel", tmp_path / "plan.txt", tmp_path / "unzip", n_steps=5,
-               followers=followers)
+               followers=followers, follow="controller")
     p = subprocess.run([valgrind, "--error-exitcode=99", "--error-limit=no", str(host), str(tmp_path / "plan.txt"),
                         str(tmp_path / "out.csv")], env=CLEAN, capture_output=True, text=True, timeout=300)
     summary = [l for l in p.stderr.splitlines() if "ERROR SUMMARY" in l]
