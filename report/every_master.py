@@ -202,7 +202,7 @@ def page(flight_rows, engine_rows, lag_rows, command: str) -> str:
              "final value of ||p - p_d|| over the whole run against the paper's loop (the scenario's "
              "system as the two controller FMUs of base/split.toml, or lemniscate-split.toml for the "
              "lemniscate, under Gauss-Seidel). For a scenario with baseline variants, the `ours` "
-             "variant; the baselines keep the two FMUs with direct feedthrough and fly under "
+             "variant; the baselines keep the split loop with direct feedthrough and fly under "
              "Gauss-Seidel only.", "",
              "| scenario | criteria, Gauss-Seidel | criteria, Jacobi | max \\|p_GS - p_Jacobi\\| [m] | "
              "RMSE [mm] | paper's loop: RMSE [mm] | final \\|e_p\\| [mm] | paper's loop: final [mm] | "

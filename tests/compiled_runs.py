@@ -1,4 +1,6 @@
-"""Runs every shipped scenario (every variant) in-process and saves what was recorded:
+"""Runs every shipped scenario (every variant) in-process and saves what was recorded
+(every scenario whose FMUs are all quadfmu's models: the counterpart scenarios fly native FMUs,
+which have no in-process form; tests/test_counterpart_flights.py flies them):
 
     python -m tests.compiled_runs OUT.npz
 
@@ -25,7 +27,12 @@ def main(out: str) -> int:
 
     classes = cli.slave_classes()
     data: dict[str, np.ndarray] = {"models": np.array(_compile.models_in_use())}
+    from quadfmu.interop.counterparts import COUNTERPARTS
+    from quadfmu.orchestrator import read_scenario
+
     for path in sorted(SCENARIOS.glob("*.toml")):
+        if any(f.fmu in COUNTERPARTS for f in read_scenario(path).fmus.values()):
+            continue
         res = run_scenario(path, resolver=classes, in_process=True, plots=False)
         runs = getattr(res, "runs", None) or {"": res}
         for variant, r in runs.items():

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from quadfmu import bench_hosts
-from quadfmu.orchestrator import run_scenario
+from quadfmu.orchestrator import read_scenario, run_scenario
 from quadfmu.orchestrator.reader import read_scenario_data
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -72,4 +72,4 @@ def test_bench_hosts_runs_every_host_from_the_package(quad_fmus, tmp_path):
     import json
     res = json.loads((tmp_path / "bench.json").read_text())
     assert res["steps"] == res["c_host_steps"] == 700
-    assert set(res["c_host_profile"]["fmus"]) == {"reference", "position", "attitude", "plant", "sequencer"}
+    assert set(res["c_host_profile"]["fmus"]) == set(read_scenario(LEMNISCATE).fmus)

@@ -60,11 +60,16 @@ def test_scenario_criteria_and_comparisons(scenario, kind, variant, name):
     assert c.passed, (c.value, c.op, getattr(c, "limit", None) or getattr(c, "against", None))
 
 
+def _start_values(spec):
+    """The start values the scenario gives the FMU of ``spec`` (its model's and its own)."""
+    return {name: value for name, (value, _) in spec.parameters_for(spec.fmu, None).items()}
+
+
 def test_componentwise_robust_steady_error_is_set_by_the_per_axis_integral_bound():
     """At the equilibrium u_sl = -b; the integral supplies at most k_2 = eps2 k_min/sqrt(3) per
     axis, the proportional term the rest: |e_i| ~ (|b_i| - k_2)/k_p (sigma is linear there)."""
     sc = read_scenario(SCENARIOS / "bias-xz.toml")
-    P, B = sc.fmus["controller"].parameters, sc.fmus["plant"].parameters
+    P, B = _start_values(sc.fmus["controller"]), _start_values(sc.fmus["plant"])
     k_min = P["T_max"] / P["m"] - P["g"]
     k2 = (1.0 - P["eps1"]) * k_min / math.sqrt(3.0)
     assert k2 == pytest.approx(1.0 / math.sqrt(3.0))
@@ -86,7 +91,7 @@ def test_ours_needs_the_80_s_because_its_integrator_winds_up_in_the_raw_step():
     u_sl = -b, so its norm x (1 + (x / (eps2 k_min))^p)^(-1/p), x = k_eta ||eta||, differs
     from ||b|| by at most the proportional term's share, about k_p ||e_p||."""
     sc = read_scenario(SCENARIOS / "bias-xz.toml")
-    P, B = sc.fmus["controller"].parameters, sc.fmus["plant"].parameters
+    P, B = _start_values(sc.fmus["controller"]), _start_values(sc.fmus["plant"])
     k_eta = position_gains(P["q1"], P["q2"], P["q3"]).k_eta
     eps2_kmin = (1.0 - P["eps1"]) * (P["T_max"] / P["m"] - P["g"])
     b = math.sqrt(B["b_x"] ** 2 + B["b_y"] ** 2 + B["b_z"] ** 2)

@@ -52,7 +52,13 @@ def test_compiled_and_pure_runs_of_every_shipped_scenario_record_the_same_number
     runs = sorted(k[:-len("/values")] for k in p.files if k.endswith("/values"))
     assert sorted(k for k in c.files) == sorted(k for k in p.files)
     scenarios = {r.split("/")[0] for r in runs}
-    assert scenarios == {f.stem for f in (ROOT / "scenarios").glob("*.toml")}
+    from quadfmu.interop.counterparts import COUNTERPARTS
+    from quadfmu.orchestrator import read_scenario
+
+    native = {f.stem for f in (ROOT / "scenarios").glob("*.toml")
+              if any(spec.fmu in COUNTERPARTS for spec in read_scenario(f).fmus.values())}
+    assert scenarios == {f.stem for f in (ROOT / "scenarios").glob("*.toml")} - native
+    assert native        # the counterpart scenarios, which fly native FMUs only
     differ = []
     for run in runs:
         assert str(c[run + "/status"]) == str(p[run + "/status"]) == "completed", run

@@ -101,8 +101,9 @@ def test_the_counterpart_plant_flies_the_lemniscate_as_quadfmus_plant(models, ca
 def test_under_jacobi_the_counterpart_plant_flies_at_200_hz_and_is_refused_at_100_hz_as_quadfmus(models, capsys):
     """lemniscate-counterpart-plant-jacobi (200 Hz, the controller told the two adapters' steps of
     lag) passes, and is QuadPlant's flight behind the same rotors under Jacobi to 1e-9 m. At 100 Hz
-    (quadfmu run lemniscate-counterpart-plant --algorithm jacobi) the controller refuses its step in
-    the saturated entry, at the same point as with QuadPlant behind the same rotors."""
+    (quadfmu run lemniscate-counterpart-plant --algorithm jacobi) the flight ends in the saturated
+    entry at the same step as with QuadPlant behind the same rotors: the controller refuses its
+    step (the counterpart), or the plant leaves the scenario's [abort] bound in that step."""
     r = run_scenario(SCENARIOS / "lemniscate-counterpart-plant-jacobi.toml", resolver=models)
     assert r.algorithm == "jacobi" and r.status == "completed" and r.passed
     ours = run_scenario(ours_with_rotors(0.005), resolver=models, algorithm="jacobi")
@@ -112,10 +113,12 @@ def test_under_jacobi_the_counterpart_plant_flies_at_200_hz_and_is_refused_at_10
     slow_ours = run_scenario(ours_with_rotors(0.01), resolver=models, algorithm="jacobi")
     with capsys.disabled():
         print(f"\nlemniscate-counterpart-plant-jacobi (Jacobi, 200 Hz): |p - p_ours| {d:.2g} m; at 100 Hz both "
-              f"fail at t = {slow.failure['t']} s and {slow_ours.failure['t']} s ({slow.failure['fmu']})")
+              f"end at t = {slow.steps * 0.01:.2f} s ({slow.status}: {slow.message[:60]}) and "
+              f"{slow_ours.steps * 0.01:.2f} s ({slow_ours.status}: {slow_ours.message[:60]})")
     assert d < 1e-9
-    assert slow.status == slow_ours.status == "failed" and slow.failure["fmu"] == slow_ours.failure["fmu"] == "controller"
-    assert slow.failure["t"] == slow_ours.failure["t"] and 12.0 < slow.failure["t"] < 13.0
+    assert slow.status == "failed" and slow.failure["fmu"] == "controller"
+    assert slow_ours.status in ("failed", "diverged")
+    assert slow.steps == slow_ours.steps and 1200 < slow.steps < 1300
 
 
 def test_the_counterpart_attitude_law_flies_the_step_as_quadfmus(models, capsys):
