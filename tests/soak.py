@@ -29,8 +29,9 @@ Otherwise these parts, each left out with a count of 0:
     evenly over the FMUs, each in its own host process: no crash, no hang, no fmi2Fatal,
     and a clean exit of every host process.
 ``--c-host N``
-    quadfmu's C host (quadfmu.interop.c_host, compiled with gcc) runs the lemniscate's FMUs plus the three
-    baselines for 15 s N times in a clean environment (``env -i PATH=/usr/bin:/bin``): exit 0.
+    quadfmu's C host (quadfmu.interop.c_host, compiled with gcc) runs the split lemniscate's FMUs
+    (lemniscate-split.toml, the position controller an FMU of its own) plus the three
+    baselines, which follow that controller, for 15 s N times in a clean environment (``env -i PATH=/usr/bin:/bin``): exit 0.
 ``--fmucheck N``
     FMUComplianceChecker (``fmuCheck.linux64`` in ``--tools``, default $QUADFMU_TOOLS or ../shared/tools; not a
     project dependency) checks each FMU N times (``-h 0.01 -s 2``) in that clean
@@ -132,10 +133,14 @@ def soak_fuzz(total: int, jobs: int) -> dict:
             "seconds": round(time.perf_counter() - t0, 1)}
 
 
+SPLIT = ROOT / "scenarios" / "lemniscate-split.toml"
+
+
 def soak_c_host(n: int) -> dict:
-    """n runs of the C host on the lemniscate's FMUs plus the three baselines for 15 s."""
+    """n runs of the C host on the split lemniscate's FMUs plus the three baselines for 15 s."""
     from quadfmu.fmus import build
     from quadfmu.interop import c_host
+    from quadfmu.orchestrator import read_scenario
 
     try:
         exe = c_host.compile_host(build.default_cache_dir() / "c-host")
@@ -148,14 +153,14 @@ def soak_c_host(n: int) -> dict:
         write_plan = c_host.write_plan
         followers = {k: fmus[k] for k in ("QuadPositionNested", "QuadPositionComponentwise",
                                           "QuadPositionComponentwiseRobust")}
-        write_plan(ROOT / "scenarios" / "lemniscate.toml", fmus, "gauss-seidel", tmp / "plan.txt", tmp / "unzip",
-                   n_steps=1500, followers=followers)
+        write_plan(SPLIT, fmus, "gauss-seidel", tmp / "plan.txt", tmp / "unzip",
+                   n_steps=1500, followers=followers, follow="controller")
         codes: dict[int, int] = {}
         for _ in range(n):
             p = subprocess.run([str(exe), str(tmp / "plan.txt"), str(tmp / "out.csv")],
                                env={"PATH": "/usr/bin:/bin"}, capture_output=True, text=True, timeout=600)
             codes[p.returncode] = codes.get(p.returncode, 0) + 1
-    flown = len(read_scenario(ROOT / "scenarios" / "lemniscate.toml").fmus) + len(followers)
+    flown = len(read_scenario(SPLIT).fmus) + len(followers)
     return {"part": "c-host", "runs": n, "fmus": flown, "exit_codes": codes,
             "passed": set(codes) <= {0} and n > 0, "seconds": round(time.perf_counter() - t0, 1)}
 
@@ -319,7 +324,7 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=int, default=100, help="repeated quadfmu runs (default 100)")
     ap.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "bias-xz.toml")
     ap.add_argument("--fuzz", type=int, default=10000, help="fuzzed call sequences in all (default 10000)")
-    ap.add_argument("--c-host", type=int, default=0, help="repeated C host runs of the lemniscate's FMUs and the baselines (default 0)")
+    ap.add_argument("--c-host", type=int, default=0, help="repeated C host runs of the split lemniscate's FMUs and the baselines (default 0)")
     ap.add_argument("--fmucheck", type=int, default=0,
                     help="repeated FMUComplianceChecker runs per FMU (default 0)")
     ap.add_argument("--standalone", type=int, default=0,
