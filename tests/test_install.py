@@ -44,6 +44,10 @@ def test_the_main_install_pins_nothing_exactly_and_brings_no_test_tool():
     extras = PYPROJECT["project"]["optional-dependencies"]
     assert {"hypothesis", "fmu-manipulation-toolbox"} <= {_name(d) for d in extras["check"]}
     assert {"hypothesis", "fmu-manipulation-toolbox", "pytest", "tbb"} <= {_name(d) for d in extras["test"]}
+    # quadfmu masters' engines are an extra of their own, and the tests have each of them
+    masters = {_name(d) for d in extras["masters"]}
+    assert {"libcosimpy", "ecospy", "tbb", "fmu-manipulation-toolbox"} <= masters
+    assert masters <= {_name(d) for d in extras["test"]}
 
 
 _IMPORT_ALL = """

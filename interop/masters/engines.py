@@ -19,9 +19,9 @@ SSP_ONLY = ("omsimulator",)
 
 #: how to install an engine that is missing (they come with quadfmu's test extras)
 ENGINE_INSTALL = {
-    "libcosim": "pip install 'quadfmu[test]' (or: pip install libcosimpy)",
-    "ecos": "pip install 'quadfmu[test]' (or: pip install ecospy tbb)",
-    "container": "pip install 'quadfmu[check]' (or: pip install fmu-manipulation-toolbox)",
+    "libcosim": "pip install 'quadfmu[masters]' (or: pip install libcosimpy)",
+    "ecos": "pip install 'quadfmu[masters]' (or: pip install ecospy tbb)",
+    "container": "pip install 'quadfmu[masters]' (or: pip install fmu-manipulation-toolbox)",
 }
 
 
