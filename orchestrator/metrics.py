@@ -155,7 +155,8 @@ def compute_metric(spec: MetricSpec, time: np.ndarray, signal: Callable[[str], n
     if spec.wrap:
         X = wrap_angle(X)
     if spec.reduce == "norm":
-        X = np.sqrt(np.sum(X * X, axis=0))[None, :]
+        with np.errstate(over="ignore"):     # a diverged flight's norm is +inf, as it should be
+            X = np.sqrt(np.sum(X * X, axis=0))[None, :]
     elif spec.reduce == "angle":
         X = np.unwrap(np.arctan2(X[1], X[0]))[None, :]
     vector = X.shape[0] > 1
