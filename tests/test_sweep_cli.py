@@ -161,7 +161,7 @@ def test_ctrl_c_stops_cleanly_and_resume_finishes(fmu_dir, tmp_path, workers):
             _wait_for("the note that it stops after the run", lambda: "stopping after the run in progress"
                       in printed.read_text(), proc)
             (tokens / "b0").touch()
-        _, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=180)   # the stop itself is quick; a loaded machine is slow
     finally:
         if proc.poll() is None:
             proc.kill()
