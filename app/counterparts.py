@@ -23,6 +23,7 @@ import sys
 
 from quadfmu import paper
 from quadfmu.interop import counterparts as native
+from quadfmu.orchestrator.units import fmi_callbacks
 
 H = 0.01
 
@@ -39,8 +40,8 @@ class Native:
         self.messages: list[str] = []
         self.s = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                            modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
-        self._callbacks = _callbacks(self.messages)
-        self.s.instantiate(loggingOn=True, callbacks=self._callbacks)
+        self._callbacks = fmi_callbacks(lambda status, category, message: self.messages.append(message))
+        self.s.instantiate(loggingOn=True, callbacks=self._callbacks[0])
         self.s.setupExperiment(startTime=0.0)
         if real:
             self.set(real)
@@ -62,26 +63,6 @@ class Native:
         self.s.terminate()
         self.s.freeInstance()
         shutil.rmtree(self.dir, ignore_errors=True)
-
-
-def _callbacks(messages: list):
-    """FMI callbacks whose logger keeps each message's text."""
-    from fmpy import calloc, free
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                           fmi2CallbackLoggerTYPE, fmi2StepFinishedTYPE)
-
-    def logger(env, instance, status, category, message):
-        try:
-            messages.append((message or b"").decode("utf-8", "replace"))
-        except Exception:           # never let an exception cross into C
-            pass
-
-    cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(logger)
-    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    cb.stepFinished = fmi2StepFinishedTYPE()
-    return cb
 
 
 def vec(name: str, n: int) -> list[str]:

@@ -212,6 +212,29 @@ def extract_fmu(path: Path) -> Path:
 # --------------------------------------------------------------------------- shared
 
 
+def fmi_callbacks(on_message: Callable[[int, str, str], Any]) -> tuple:
+    """FMI 2.0 callback functions whose logger hands each message to ``on_message(status,
+    category, message)`` as text: ``(callbacks, logger)``, both to be kept while the instance
+    lives. pythonfmu passes its messages as the format string without arguments, so the text
+    is used as is (no printf formatting)."""
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+    def logger(env, instance, status, category, message):  # noqa: ARG001
+        try:
+            on_message(status, (category or b"").decode("utf-8", "replace"),
+                       (message or b"").decode("utf-8", "replace"))
+        except Exception:  # never let an exception cross into C
+            pass
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    return cb, logger
+
+
 def _kind(type_: str) -> str:
     """The FMI 2.0 call family of a variable type (an Enumeration is set as an Integer)."""
     return "Integer" if type_ == "Enumeration" else type_
@@ -357,10 +380,7 @@ class FmuUnit(_UnitBase):
     # -- setup ----------------------------------------------------------------
 
     def instantiate(self) -> None:
-        from fmpy import calloc, free
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
-                               fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                               fmi2CallbackLoggerTYPE)
+        from fmpy.fmi2 import FMU2Slave
 
         try:
             unzipdir = extract_fmu(self.path)
@@ -368,21 +388,8 @@ class FmuUnit(_UnitBase):
             raise UnitError(self.name, "extracting the FMU", ERROR, f"{self.path}: {e}") from None
         self.library = str(unzipdir)
         log = self.log
-
-        def logger(env, instance, status, category, message):  # noqa: ARG001
-            # pythonfmu passes its messages as the format string without arguments, so
-            # the text is used as is (no printf formatting).
-            try:
-                log.add(status, (category or b"").decode("utf-8", "replace"),
-                        (message or b"").decode("utf-8", "replace"))
-            except Exception:  # never let an exception cross into C
-                pass
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self._callbacks = (cb, logger)
+        self._callbacks = fmi_callbacks(log.add)
+        cb = self._callbacks[0]
         try:
             fmu = FMU2Slave(guid=self.info.guid, unzipDirectory=str(unzipdir),
                             modelIdentifier=self.info.model_identifier, instanceName=self.name)

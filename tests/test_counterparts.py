@@ -88,13 +88,13 @@ def test_an_invalid_parameter_is_refused_at_initialization_naming_it(counterpart
     from fmpy import extract, read_model_description
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import FMU2Slave
-    from quadfmu.counterparts import _callbacks
+    from quadfmu.orchestrator.units import fmi_callbacks
     for name, bad, key in (("CounterpartPlant", {"m": -0.55}, "'m'"), ("CounterpartPlant", {"J[2,2]": -1.0}, "'J'"),
                            ("CounterpartPlant", {"k_f": 0.0}, "'k_f'"), ("CounterpartAttitude", {"K_q[2]": 0.0}, "'K_q[2]'")):
         md = read_model_description(str(counterparts[name]))
         d = extract(str(counterparts[name]))
         msgs: list = []
-        cb = _callbacks(msgs)
+        cb, _logger = fmi_callbacks(lambda status, category, message: msgs.append(message))
         s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=name, instanceName="bad")
         s.instantiate(loggingOn=True, callbacks=cb)
         s.setReal([next(v.valueReference for v in md.modelVariables if v.name == k) for k in bad], list(bad.values()))
