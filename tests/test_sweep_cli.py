@@ -100,6 +100,14 @@ def test_run_accepts_a_scenario_with_a_sweep_table(fmu_dir, tmp_path):
     assert code == 0
 
 
+# ``python -m quadfmu`` as a terminal starts it, with Ctrl-C's default handler. A child inherits
+# an ignored SIGINT from the process that starts it, and Python then keeps it ignored; the
+# suite's process may have SIGINT ignored by the time this file runs.
+AS_FROM_A_TERMINAL = [sys.executable, "-c",
+                      "import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+                      "sys.argv[0] = 'quadfmu'; runpy.run_module('quadfmu', run_name='__main__', alter_sys=True)"]
+
+
 def _children(pid: int) -> list[int]:
     try:
         text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
@@ -141,7 +149,7 @@ def test_ctrl_c_stops_cleanly_and_resume_finishes(fmu_dir, tmp_path, workers):
     tokens.mkdir()
     for i in range(2):
         (tokens / f"a{i}").touch()
-    cmd = [sys.executable, "-m", "quadfmu", "sweep", PROBE, "--fmu-dir",
+    cmd = [*AS_FROM_A_TERMINAL, "sweep", PROBE, "--fmu-dir",
            str(fmu_dir), "--out", str(out), "--no-plots", "--workers", workers,
            "--grid", "probe.gain=0.1:1:2", "--grid", f"probe.tokens_dir='{tokens}'",
            "--grid", f"probe.trace_file='{trace}'"]
@@ -161,7 +169,7 @@ def test_ctrl_c_stops_cleanly_and_resume_finishes(fmu_dir, tmp_path, workers):
             _wait_for("the note that it stops after the run", lambda: "stopping after the run in progress"
                       in printed.read_text(), proc)
             (tokens / "b0").touch()
-        _, err = proc.communicate(timeout=180)   # the stop itself is quick; a loaded machine is slow
+        _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
